@@ -1,0 +1,41 @@
+"""scara_lab: cubic-spline trajectory generation for a 4-axis SCARA, from theory to controller file.
+
+A Python re-creation of the offline-programming tool of Golin & Guenther
+(UFSC), "Desenvolvimento de um gerador de trajetórias para um robô
+industrial SCARA".  The pipeline follows the paper:
+
+robot → path → splines → files → transfer → controller
+
+The core (everything but :mod:`scara_lab.plots` and :mod:`scara_lab.widgets`)
+needs only numpy, scipy, sympy and tftpy.
+"""
+
+from .path import PathPoints, example_path, joint_path
+from .point_to_point import minimum_time, trapezoidal
+from .robot import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
+from .splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
+from .timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Scara",
+    "UnreachableError",
+    "JOINT_NAMES",
+    "JOINT_UNITS",
+    "PathPoints",
+    "example_path",
+    "joint_path",
+    "Trajectory",
+    "natural_spline",
+    "virtual_point_spline",
+    "default_virtual_times",
+    "trapezoidal",
+    "minimum_time",
+    "sample",
+    "check_limits",
+    "scale_to_limits",
+    "time_scaled",
+    "peak_values",
+    "LimitViolation",
+]

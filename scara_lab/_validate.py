@@ -1,0 +1,100 @@
+"""One place that checks user input, after scipy's ``prepare_input``.
+
+Every public function of the core calls these helpers, so that each bad
+input gets one clear message naming the argument, the offending index and
+what would be valid.  No function re-checks by hand.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "as_finite_array",
+    "as_times",
+    "as_path_values",
+    "as_per_joint",
+    "first_bad_index",
+]
+
+
+def first_bad_index(mask: np.ndarray) -> tuple[int, ...] | int:
+    """Index of the first True entry of ``mask`` (an int for 1-D arrays)."""
+    idx = np.argwhere(mask)[0]
+    return int(idx[0]) if idx.size == 1 else tuple(int(i) for i in idx)
+
+
+def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
+    """Cast ``value`` to a float array and check that every entry is finite.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : array_like
+        What the user passed.
+    ndim : int or tuple of int, optional
+        Allowed numbers of dimensions.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not numeric, has the wrong number of dimensions or
+        holds NaN or infinite values.
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"`{name}` must be an array of real numbers, got {value!r:.80}") from exc
+    if ndim is not None:
+        allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+        if arr.ndim not in allowed:
+            want = " or ".join(f"{d}-D" for d in allowed)
+            raise ValueError(f"`{name}` must be {want}, got an array of shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i = first_bad_index(bad)
+        raise ValueError(f"`{name}` must hold finite numbers only, but `{name}[{i}]` is {arr[i]}")
+    return arr
+
+
+def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
+    """Path-point times: 1-D, finite, at least ``min_points`` and strictly increasing."""
+    t = as_finite_array(name, value, ndim=1)
+    if t.size < min_points:
+        raise ValueError(f"`{name}` needs at least {min_points} points, got {t.size}")
+    dt = np.diff(t)
+    bad = dt <= 0
+    if bad.any():
+        i = first_bad_index(bad)
+        raise ValueError(
+            f"`{name}` must be strictly increasing, but `{name}[{i + 1}]` = {t[i + 1]:g} "
+            f"is not after `{name}[{i}]` = {t[i]:g}"
+        )
+    return t
+
+
+def as_path_values(name: str, value: Any, n: int, t_name: str = "t") -> np.ndarray:
+    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite."""
+    q = as_finite_array(name, value, ndim=(1, 2))
+    if q.shape[0] != n:
+        raise ValueError(
+            f"`{name}` must have one row per time in `{t_name}` ({n}), got shape {q.shape}"
+        )
+    if q.ndim == 2 and q.shape[1] == 0:
+        raise ValueError(f"`{name}` must have at least one joint column, got shape {q.shape}")
+    return q
+
+
+def as_per_joint(name: str, value: Any, joints: tuple[int, ...]) -> np.ndarray:
+    """A scalar or one value per joint, broadcast to the trailing shape ``joints``."""
+    v = as_finite_array(name, value)
+    try:
+        return np.broadcast_to(v, joints).astype(float)
+    except ValueError:
+        raise ValueError(
+            f"`{name}` must be a scalar or have one value per joint (shape {joints}), "
+            f"got shape {v.shape}"
+        ) from None
