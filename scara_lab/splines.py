@@ -87,20 +87,36 @@ class Trajectory(PPoly):
         return int(np.prod(self.c.shape[2:], dtype=int)) if self.c.ndim > 2 else 1
 
 
-def _coefficients(x: np.ndarray, q: np.ndarray, m: np.ndarray) -> np.ndarray:
+def _coefficients(x: np.ndarray, q: np.ndarray, m: np.ndarray, slope: np.ndarray) -> np.ndarray:
     """Local-time cubic coefficients from knot positions ``q`` and accelerations ``m``.
 
-    The paper's eq. (4) expanded about the segment start; arrays have the
-    knot axis first and any joint axes after it.
+    The paper's eq. (4) expanded about the segment start; ``slope`` is
+    ``diff(q) / Δ``.  Arrays have the knot axis first and any joint axes after
+    it.  Written with ``out=`` so that 10^5 points make no large temporaries.
     """
     dx = np.diff(x).reshape((-1,) + (1,) * (q.ndim - 1))
-    slope = np.diff(q, axis=0) / dx
     c = np.empty((4, x.size - 1) + q.shape[1:])
-    c[0] = np.diff(m, axis=0) / (6.0 * dx)
-    c[1] = 0.5 * m[:-1]
-    c[2] = slope - dx * (2.0 * m[:-1] + m[1:]) / 6.0
-    c[3] = q[:-1]
+    np.subtract(m[1:], m[:-1], out=c[0])
+    c[0] /= 6.0 * dx                                  # (M_{k+1} - M_k) / (6 Δ_k)
+    np.multiply(m[:-1], 0.5, out=c[1])                # M_k / 2
+    np.multiply(m[:-1], 2.0, out=c[3])                # c[3] as scratch: 2 M_k + M_{k+1}
+    c[3] += m[1:]
+    c[3] *= dx / 6.0
+    np.subtract(slope, c[3], out=c[2])                # s_k
+    c[3] = q[:-1]                                     # q_k
     return c
+
+
+def _second_difference(slope: np.ndarray) -> np.ndarray:
+    """``6 (s_k - s_{k-1})``, the right-hand side of the rows R_k.
+
+    Built in Fortran order, the layout LAPACK's tridiagonal solver works in,
+    so that ``solve_banded`` does not copy it.
+    """
+    rhs = np.empty((slope.shape[0] - 1,) + slope.shape[1:], order="F")
+    np.subtract(slope[1:], slope[:-1], out=rhs)
+    rhs *= 6.0
+    return rhs
 
 
 def natural_spline(t: np.ndarray, q: np.ndarray) -> Trajectory:
@@ -139,17 +155,17 @@ def natural_spline(t: np.ndarray, q: np.ndarray) -> Trajectory:
     n = t.size
     dt = np.diff(t)
     m = np.zeros_like(q)
+    slope = np.diff(q, axis=0) / dt.reshape((-1,) + (1,) * (q.ndim - 1))
     if n > 2:
-        slope = np.diff(q, axis=0) / dt.reshape((-1,) + (1,) * (q.ndim - 1))
         ab = np.zeros((3, n - 2))
         # R_k, k = 2..n-1: sub-diagonal Δ_{k-1}, diagonal 2(Δ_{k-1} + Δ_k), super-diagonal Δ_k.
         ab[0, 1:] = dt[1:-1]
         ab[1] = 2.0 * (dt[:-1] + dt[1:])
         ab[2, :-1] = dt[1:-1]
-        rhs = 6.0 * np.diff(slope, axis=0)
+        rhs = _second_difference(slope)
         m[1:-1] = solve_banded((1, 1), ab, rhs, overwrite_ab=True, overwrite_b=True,
                                check_finite=False)
-    return Trajectory.from_coefficients(_coefficients(t, q, m), t, "natural")
+    return Trajectory.from_coefficients(_coefficients(t, q, m, slope), t, "natural")
 
 
 def default_virtual_times(t: np.ndarray) -> np.ndarray:
@@ -254,7 +270,7 @@ def virtual_point_spline(
     ab[2, :-1] = dx[1:-1]                  # sub-diagonal: Δ_{k-1}
     shape = (-1,) + (1,) * len(joints)
     slope = np.diff(qk, axis=0) / dx.reshape(shape)
-    rhs = 6.0 * np.diff(slope, axis=0)
+    rhs = _second_difference(slope)
     # The known end accelerations M_1 = a0 and M_{n+2} = af go to the right.
     rhs[0] -= d1 * a0
     rhs[-1] -= dl * af
@@ -273,8 +289,11 @@ def virtual_point_spline(
     m[0], m[1:-1], m[-1] = a0, m_inner, af
     qk[1] += e_a * m[1]
     qk[-2] += e_b * m[-2]
+    # Only the four slopes next to the virtual points change.
+    for k in {0, 1, n - 1, n}:
+        slope[k] = (qk[k + 1] - qk[k]) / dx[k]
     traj = Trajectory.from_coefficients(
-        _coefficients(x, qk, m),
+        _coefficients(x, qk, m, slope),
         x,
         "virtual",
         {"v0": v0.tolist(), "vf": vf.tolist(), "a0": a0.tolist(), "af": af.tolist(),

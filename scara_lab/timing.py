@@ -68,19 +68,8 @@ def sample(traj: PPoly, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.nd
     """
     _check_traj(traj)
     t = sample_times(traj, dt)
-    # One segment search, then Horner on the local time for all three
-    # quantities (cheaper than three PPoly evaluations).
-    x, c = traj.x, traj.c
-    i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, x.size - 2)
-    tau = (t - x[i]).reshape((-1,) + (1,) * (c.ndim - 2))
-    k = c.shape[0]
-    cc = np.zeros((4,) + c.shape[1:])
-    cc[4 - k:] = c
-    c3, c2, c1, c0 = cc[0][i], cc[1][i], cc[2][i], cc[3][i]
-    q = ((c3 * tau + c2) * tau + c1) * tau + c0
-    qd = (3.0 * c3 * tau + 2.0 * c2) * tau + c1
-    qdd = 6.0 * c3 * tau + 2.0 * c2
-    return t, q, qd, qdd
+    # scipy's compiled evaluator is as fast as it gets: three passes over t.
+    return t, traj(t), traj(t, 1), traj(t, 2)
 
 
 @dataclass(frozen=True)
