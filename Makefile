@@ -3,9 +3,11 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+PYTEST := $(PY) -m pytest -p no:cacheprovider
+NBVAL  := --nbval-lax --nbval-current-env --nbval-cell-timeout=120
 export MPLBACKEND ?= Agg
 
-.PHONY: lab test test-unit test-notebooks test-browser bench venv clean
+.PHONY: lab test test-unit test-notebooks test-browser bench chromium venv clean
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -18,21 +20,35 @@ venv: $(STAMP)
 
 ## make lab: JupyterLab on the course, opened at the first notebook
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab --notebook-dir=. $(if $(filter 0,$(shell id -u)),--allow-root,) notebooks/00_introduction.ipynb
+	$(VENV)/bin/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root,) notebooks/00_introduction.ipynb
 
-## make test: the whole suite (unit tests, notebooks, browser tests); fails when no test ran
-test: $(STAMP)
-	$(PY) -m pytest tests -p no:cacheprovider
-	$(PY) -m pytest --nbval-lax -p no:cacheprovider --nbval-current-env --nbval-cell-timeout=120 notebooks
+## Debian's Chromium for the browser tests (installed when missing and we are root)
+chromium:
+	@if ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian's chromium for the browser tests"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium > /dev/null; \
+	  else \
+	    echo "chromium is missing and this is not root: the browser tests will skip"; \
+	  fi; \
+	fi
+
+## make test: unit tests, browser tests, then every notebook under nbval; fails when no test ran
+test: $(STAMP) chromium
+	$(PYTEST) tests
+	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb instructor
 
 test-unit: $(STAMP)
-	$(PY) -m pytest tests -p no:cacheprovider
+	$(PYTEST) tests -m "not browser"
 
 test-notebooks: $(STAMP)
-	$(PY) -m pytest --nbval-lax -p no:cacheprovider --nbval-current-env --nbval-cell-timeout=120 notebooks
+	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb instructor
+
+test-browser: $(STAMP) chromium
+	$(PYTEST) tests -m browser
 
 bench: $(STAMP)
-	$(PY) benchmarks/run.py
+	$(PY) benchmarks/run.py --markdown docs/benchmarks.md
 
 clean:
 	rm -rf $(VENV) build .pytest_cache
