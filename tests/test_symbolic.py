@@ -1,0 +1,341 @@
+"""The symbolic derivation of the virtual-point system and its errata table.
+
+Independent references: the errata expectation and the corrected formulas
+are stated here by hand (worked out on paper from section 2), and the
+derived system is checked numerically against the library's
+virtual_point_spline, which is itself checked against scipy's
+make_interp_spline and a dense coefficient solve in test_splines.py.
+"""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from scara_lab import virtual_point_spline
+from scara_lab.symbolic import (
+    ComparisonRow,
+    compare_with_paper,
+    derive_system,
+    dt,
+    latex,
+    markdown_table,
+    numeric_system,
+    printed_system,
+    q,
+    qd,
+    qdd,
+    t_knot,
+)
+
+NS = range(2, 9)
+
+
+# ----------------------------------------------------------------- the stated expectation
+def expected_disagreements(n, rest_to_rest, superdiagonal="literal"):
+    """Entries of the errata table where the paper is wrong, stated by hand.
+
+    * super-diagonal printed as a_{k-1,k} = Δt_{k+1}: read literally every
+      A[i,i+1], i = 1..n-2, is wrong or missing (a_{n-1,n} is printed apart);
+    * b_1 has q_1 where q̇_1 belongs; b_n has q_{n+2} where q̇_{n+2} belongs:
+      wrong even at rest;
+    * b_{n-1} and b_n have the wrong sign on q̈_{n+2} Δt_{n+1}²/3: invisible at rest;
+    * q_2 and q_{n+1} lack the velocity and acceleration terms: right only at rest;
+    * eq. (2) has (t - t_{k+1}) where (t - t_k) belongs;
+    * n = 2, 3: every b formula for a row next to a virtual knot uses a
+      virtual position as if it were known.
+    """
+    bad = {"b[1]", f"b[{n}]", "eq(2)"}
+    if superdiagonal == "literal":
+        bad |= {f"A[{i},{i + 1}]" for i in range(1, n - 1)}
+    if not rest_to_rest:
+        bad |= {f"b[{n - 1}]", "q[2]", f"q[{n + 1}]"}
+    if n <= 3:
+        bad |= {f"b[{i}]" for i in range(1, n + 1)}
+    return bad
+
+
+def all_entries(n):
+    band = [f"A[{i},{j}]" for i in range(1, n + 1) for j in range(i - 1, i + 2) if 1 <= j <= n]
+    return band + [f"b[{i}]" for i in range(1, n + 1)] + ["q[2]", f"q[{n + 1}]",
+                                                           "eq(2)", "eq(3)", "eq(4)"]
+
+
+@pytest.mark.parametrize("rest_to_rest", [False, True])
+@pytest.mark.parametrize("n", NS)
+def test_errata_table_matches_expectation(n, rest_to_rest):
+    rows = compare_with_paper(n, rest_to_rest)
+    assert all(isinstance(r, ComparisonRow) for r in rows)
+    # Every derived entry appears, in order, none extra.
+    assert list(dict.fromkeys(r.entry for r in rows)) == all_entries(n)
+    bad = {r.entry for r in rows if not r.agrees}
+    good = {r.entry for r in rows if r.agrees}
+    assert bad == expected_disagreements(n, rest_to_rest)
+    assert not bad & good, "an entry with one agreeing and one disagreeing printed formula"
+
+
+@pytest.mark.parametrize("rest_to_rest", [False, True])
+@pytest.mark.parametrize("n", [2, 3, 4, 7])
+def test_intended_superdiagonal_agrees(n, rest_to_rest):
+    rows = compare_with_paper(n, rest_to_rest, superdiagonal="intended")
+    bad = {r.entry for r in rows if not r.agrees}
+    assert bad == expected_disagreements(n, rest_to_rest, superdiagonal="intended")
+    assert all(r.agrees for r in rows if r.entry.startswith("A["))
+
+
+def test_entry_names_use_paper_indices():
+    entries = {r.entry for r in compare_with_paper(6)}
+    assert {"q[2]", "q[7]", "A[6,6]", "A[5,6]", "A[6,5]", "b[6]"} <= entries
+    assert not {"A[0,1]", "q[1]", "b[0]", "b[7]"} & entries
+
+
+@pytest.mark.parametrize("rest_to_rest", [False, True])
+def test_agrees_is_the_simplify_criterion(rest_to_rest):
+    for r in compare_with_paper(4, rest_to_rest):
+        if r.printed is None:
+            assert r.agrees is False and r.difference is None
+            continue
+        diff = r.printed - r.derived
+        if r.entry.startswith("eq"):
+            diff = diff.subs(dt("k"), t_knot("k+1") - t_knot("k"))
+        assert r.agrees == (sp.simplify(diff) == 0), r.entry
+        assert isinstance(r.agrees, bool)
+
+
+# ----------------------------------------------------------------- the errata in detail
+def row(rows, entry, formula=None):
+    (r,) = [r for r in rows if r.entry == entry and (formula is None or r.formula == formula)]
+    return r
+
+
+def is_zero(e):
+    return sp.simplify(e) == 0
+
+
+@pytest.mark.parametrize("n", [4, 5, 8])
+def test_errata_differences(n):
+    rows = compare_with_paper(n)
+    h, hn, hl = dt(1), dt(n), dt(n + 1)
+    v0, a0, vf, af = qd(1), qdd(1), qd(n + 2), qdd(n + 2)
+    # b_1: q_1 printed where q̇_1 belongs.
+    assert is_zero(row(rows, "b[1]").difference - 6 * (v0 - q(1)))
+    # b_{n-1}: sign of q̈_{n+2} Δt_{n+1}²/3 (times 6/Δt_n).
+    assert is_zero(row(rows, f"b[{n - 1}]").difference + 4 * af * hl**2 / hn)
+    # b_n: q_{n+2} for q̇_{n+2}, and the same sign error.
+    assert is_zero(row(rows, f"b[{n}]").difference - (6 * (q(n + 2) - vf) + 4 * af * hl**2 / hn))
+    # Virtual positions: the printed ones lack the end-condition terms.
+    assert is_zero(row(rows, "q[2]").difference + h * v0 + h**2 * a0 / 3)
+    assert is_zero(row(rows, f"q[{n + 1}]").difference - hl * vf + hl**2 * af / 3)
+    # Eq. (2): (t - t_{k+1}) for (t - t_k) costs exactly q̈_{k+1}.
+    assert is_zero(row(rows, "eq(2)").difference + qdd("k+1"))
+    # Literal super-diagonal: A[i,i+1] printed as Δt_{i+2}; A[n-2,n-1] not printed.
+    for i in range(1, n - 2):
+        r = row(rows, f"A[{i},{i + 1}]")
+        assert r.printed == dt(i + 2) and r.derived == dt(i + 1)
+    r = row(rows, f"A[{n - 2},{n - 1}]")
+    assert r.printed is None and r.derived == dt(n - 1)
+
+
+def test_rest_to_rest_leaves_two_b_errata():
+    n = 5
+    rows = compare_with_paper(n, rest_to_rest=True)
+    assert is_zero(row(rows, "b[1]").difference + 6 * q(1))
+    assert is_zero(row(rows, "b[5]").difference - 6 * q(7))
+    assert row(rows, "b[4]").agrees and row(rows, "q[2]").agrees and row(rows, "q[6]").agrees
+
+
+def test_equations_3_and_4_agree():
+    rows = compare_with_paper(4)
+    assert row(rows, "eq(3)").agrees and row(rows, "eq(4)").agrees
+
+
+# ----------------------------------------------------------------- derived vs hand-written
+def corrected(n):
+    """The corrected system, written out by hand (for n >= 4)."""
+    D, Q = dt, q
+    v0, a0, vf, af = qd(1), qdd(1), qd(n + 2), qdd(n + 2)
+    A = sp.zeros(n, n)
+    for i in range(1, n + 1):
+        A[i - 1, i - 1] = 2 * (D(i) + D(i + 1))
+        if i > 1:
+            A[i - 1, i - 2] = D(i)
+        if i < n:
+            A[i - 1, i] = D(i + 1)
+    A[0, 0] += D(1) + D(1) ** 2 / D(2)
+    A[1, 0] -= D(1) ** 2 / D(2)
+    A[n - 1, n - 1] += D(n + 1) + D(n + 1) ** 2 / D(n)
+    A[n - 2, n - 1] -= D(n + 1) ** 2 / D(n)
+    start = Q(1) + D(1) * v0 + D(1) ** 2 * a0 / 3          # q_2 without its q̈_2 term
+    end = Q(n + 2) - D(n + 1) * vf + D(n + 1) ** 2 * af / 3
+    slope = {k: (Q(k + 1) - Q(k)) / D(k) for k in range(2, n)}
+    b = [6 * ((Q(3) - start) / D(2) - v0 - a0 * D(1) / 2),
+         6 * (slope[3] - (Q(3) - start) / D(2))]
+    b += [6 * (slope[k + 1] - slope[k]) for k in range(3, n - 1)]
+    b += [6 * ((end - Q(n)) / D(n) - slope[n - 1]),
+          6 * (vf - af * D(n + 1) / 2 - (end - Q(n)) / D(n))]
+    return A, sp.Matrix(b), start + D(1) ** 2 * qdd(2) / 6, end + D(n + 1) ** 2 * qdd(n + 1) / 6
+
+
+@pytest.mark.parametrize("n", [4, 5, 6])
+def test_derived_system_equals_hand_derivation(n):
+    s = derive_system(n)
+    A, b, q2, qn1 = corrected(n)
+    assert (s.A - A).applyfunc(sp.simplify) == sp.zeros(n, n)
+    assert (s.b - b).applyfunc(sp.simplify) == sp.zeros(n, 1)
+    assert is_zero(s.virtual[2] - q2) and is_zero(s.virtual[n + 1] - qn1)
+    assert s.unknowns == tuple(qdd(k) for k in range(2, n + 2))
+    # Rest to rest is the same system with the end conditions zeroed.
+    r = derive_system(n, rest_to_rest=True)
+    zero = {qd(1): 0, qdd(1): 0, qd(n + 2): 0, qdd(n + 2): 0}
+    assert (r.b - b.subs(zero)).applyfunc(sp.simplify) == sp.zeros(n, 1)
+    assert not r.b.free_symbols & set(zero)
+
+
+def test_small_case_n2():
+    s = derive_system(2)
+    D = dt
+    C2 = q(1) + D(1) * qd(1) + D(1) ** 2 * qdd(1) / 3
+    C3 = q(4) - D(3) * qd(4) + D(3) ** 2 * qdd(4) / 3
+    A = sp.Matrix([[3 * D(1) + 2 * D(2) + D(1) ** 2 / D(2), D(2) - D(3) ** 2 / D(2)],
+                   [D(2) - D(1) ** 2 / D(2), 2 * D(2) + 3 * D(3) + D(3) ** 2 / D(2)]])
+    b = sp.Matrix([6 * ((C3 - C2) / D(2) - qd(1) - D(1) * qdd(1) / 2),
+                   6 * (qd(4) - D(3) * qdd(4) / 2 - (C3 - C2) / D(2))])
+    assert (s.A - A).applyfunc(sp.simplify) == sp.zeros(2, 2)
+    assert (s.b - b).applyfunc(sp.simplify) == sp.zeros(2, 1)
+    # Both virtual positions are eliminated from b.
+    assert not s.b.free_symbols & {q(2), q(3)}
+    # The colliding printed rows: two formulas per b entry, all wrong.
+    rows = compare_with_paper(2)
+    assert {r.formula for r in rows if r.entry == "b[1]"} == {"b_1", "b_{n-1}"}
+    assert {r.formula for r in rows if r.entry == "b[2]"} == {"b_2", "b_n"}
+    assert all("virtual position" in r.note for r in rows if r.entry.startswith("b"))
+    # The A formulas do not collide and are right.
+    assert [r.formula for r in rows if r.entry.startswith("A")] == \
+        ["a_{11}", "a_{n-1,n}", "a_{21}", "a_{nn}"]
+
+
+def test_small_case_n3():
+    rows = compare_with_paper(3)
+    assert {r.formula for r in rows if r.entry == "b[2]"} == {"b_2", "b_{n-1}"}
+    # Each colliding formula uses one virtual position as a path point.
+    b2 = {r.formula: r for r in rows if r.entry == "b[2]"}
+    assert q(4) in b2["b_2"].printed.free_symbols
+    assert q(2) in b2["b_{n-1}"].printed.free_symbols
+    # The literal super-diagonal gives nothing inside a 3x3 matrix but a_{0,1}.
+    literal = [f for f in printed_system(3) if f.formula == "a_{k-1,k}"]
+    assert [f.entry for f in literal] == ["A[0,1]"]
+    assert row(rows, "A[1,2]").printed is None
+    s = derive_system(3)
+    assert s.A[1, 0] == sp.expand(dt(2) - dt(1) ** 2 / dt(2))
+    assert s.A[1, 2] == sp.expand(dt(3) - dt(4) ** 2 / dt(3))
+
+
+def test_segment_polynomials_in_form_4():
+    s = derive_system(3)
+    for g in s.segments:
+        k = g.k
+        form = (g.alpha * (t_knot(k) + dt(k) - sp.Symbol("t", real=True)) ** 3
+                + g.beta * (sp.Symbol("t", real=True) - t_knot(k)) ** 3
+                + g.gamma * (t_knot(k) + dt(k) - sp.Symbol("t", real=True))
+                + g.delta * (sp.Symbol("t", real=True) - t_knot(k)))
+        assert is_zero(form - g.position)
+        assert is_zero(g.alpha - qdd(k) / (6 * dt(k)))
+        assert is_zero(g.gamma - (q(k) / dt(k) - qdd(k) * dt(k) / 6))
+
+
+# ----------------------------------------------------------------- numbers vs the library
+def random_case(rng, n, joints):
+    t = np.cumsum(rng.uniform(0.1, 2.0, n)) - 0.5
+    qq = rng.normal(size=(n, joints)) if joints else rng.normal(size=n)
+    shape = (joints,) if joints else ()
+    ends = [rng.normal(size=shape) for _ in range(4)]         # v0, vf, a0, af
+    if n == 2:
+        u = np.sort(rng.uniform(0.05, 0.95, 2))
+        tv = t[0] + u * (t[1] - t[0])
+    else:
+        tv = np.array([t[0] + rng.uniform(0.05, 0.95) * (t[1] - t[0]),
+                       t[-2] + rng.uniform(0.05, 0.95) * (t[-1] - t[-2])])
+    return t, qq, ends, tv
+
+
+@pytest.mark.parametrize("joints", [0, 3])
+@pytest.mark.parametrize("n", NS)
+def test_numeric_system_matches_library(n, joints):
+    rng = np.random.default_rng(100 * n + joints)
+    for _ in range(3):
+        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, joints)
+        ns = numeric_system(t, qq, v0, vf, a0, af, tv)
+        traj = virtual_point_spline(t, qq, v0, vf, a0, af, t_virtual=tv)
+        np.testing.assert_allclose(ns.knots, traj.x, rtol=0, atol=0)
+        acc = traj(traj.x[1:-1], 2)
+        scale = max(1.0, np.abs(acc).max())
+        np.testing.assert_allclose(ns.x, acc, rtol=1e-9, atol=1e-9 * scale)
+        np.testing.assert_allclose(ns.virtual_positions, traj.virtual_positions,
+                                   rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(ns.A @ ns.x, ns.b, rtol=1e-9, atol=1e-9 * scale)
+        # Tridiagonal.
+        assert np.all(np.triu(ns.A, 2) == 0) and np.all(np.tril(ns.A, -2) == 0)
+
+
+def test_numeric_default_virtual_times_and_rest():
+    t = [0.0, 1.0, 2.5, 3.0]
+    qq = [0.0, 1.0, -0.5, 0.2]
+    ns = numeric_system(t, qq)
+    traj = virtual_point_spline(t, qq)
+    np.testing.assert_allclose(ns.x, traj(traj.x[1:-1], 2), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ns.virtual_positions, traj.virtual_positions, rtol=1e-9)
+
+
+def test_segment_polynomials_match_library():
+    rng = np.random.default_rng(7)
+    n = 4
+    t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 0)
+    traj = virtual_point_spline(t, qq, v0, vf, a0, af, t_virtual=tv)
+    ns = numeric_system(t, qq, v0, vf, a0, af, tv)
+    s = derive_system(n)
+    knots = ns.knots
+    positions = np.concatenate([qq[:1], ns.virtual_positions[:1], qq[1:-1],
+                                ns.virtual_positions[1:], qq[-1:]])
+    accel = np.concatenate([[a0], ns.x, [af]])
+    values = {}
+    for k in range(1, n + 3):
+        values[q(k)], values[qdd(k)], values[t_knot(k)] = positions[k - 1], accel[k - 1], knots[k - 1]
+    for k in range(1, n + 2):
+        values[dt(k)] = knots[k] - knots[k - 1]
+    tt = sp.Symbol("t", real=True)
+    for g in s.segments:
+        f = sp.lambdify(tt, g.position.subs(values), "numpy")
+        fd = sp.lambdify(tt, g.velocity.subs(values), "numpy")
+        x = np.linspace(knots[g.k - 1], knots[g.k], 5)
+        np.testing.assert_allclose(f(x), traj(x), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fd(x), traj(x, 1), rtol=1e-9, atol=1e-9)
+
+
+# ----------------------------------------------------------------- display and bad input
+def test_markdown_table():
+    text = markdown_table(compare_with_paper(4))
+    lines = text.splitlines()
+    assert lines[0].startswith("| entry |")
+    assert len(lines) == 2 + len(compare_with_paper(4))
+    assert r"\Delta t_{2}" in text and "❌" in text and "✅" in text
+    assert latex(dt(3)) == r"\Delta t_{3}" and latex(None) == r"\text{—}"
+
+
+@pytest.mark.parametrize("bad", [1, 0, -3, 2.5, "4", True, None])
+def test_bad_n(bad):
+    with pytest.raises(ValueError, match="`n`"):
+        compare_with_paper(bad)
+    with pytest.raises(ValueError, match="`n`"):
+        derive_system(bad)
+
+
+def test_bad_reading_and_numeric_input():
+    with pytest.raises(ValueError, match="superdiagonal"):
+        compare_with_paper(4, superdiagonal="shifted")
+    with pytest.raises(ValueError, match="`t`"):
+        numeric_system([0.0, 0.0, 1.0], [0.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match="q_path"):
+        numeric_system([0.0, 1.0, 2.0], [0.0, 1.0])
+    with pytest.raises(ValueError, match="t_virtual"):
+        numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], t_virtual=(1.5, 1.8))
+    with pytest.raises(ValueError, match="v0"):
+        numeric_system([0.0, 1.0, 2.0], [[0.0, 1.0]] * 3, v0=[1.0, 2.0, 3.0])
