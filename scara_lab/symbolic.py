@@ -702,18 +702,42 @@ class NumericSystem:
     virtual_positions: np.ndarray
 
 
+def _printed_matrices(n: int) -> tuple[sp.Matrix, sp.Matrix, list[sp.Expr]]:
+    """A, b and the virtual positions assembled from the printed formulas (n ≥ 4).
+
+    The super-diagonal is taken in its intended reading (read literally it
+    leaves an entry of A unprinted).
+    """
+    A, b, virtual = sp.zeros(n, n), sp.zeros(n, 1), []
+    for f in printed_system(n, False, "intended"):
+        kind, _, idx = f.entry.partition("[")
+        if kind == "A":
+            i, j = (int(v) for v in idx.rstrip("]").split(","))
+            A[i - 1, j - 1] = f.expr
+        elif kind == "b":
+            b[int(idx.rstrip("]")) - 1] = f.expr
+        elif kind == "q":
+            virtual.append(f.expr)
+    return A, b, virtual
+
+
 @lru_cache(maxsize=None)
-def _lambdified(n: int) -> tuple[Callable, Callable, Callable]:
+def _lambdified(n: int, source: str) -> tuple[Callable, Callable, Callable]:
     s = derive_system(n)
     knowns = s.knowns
-    f_A = sp.lambdify([knowns[: n + 1]], s.A, "numpy")
-    f_b = sp.lambdify([knowns], list(s.b), "numpy")
-    f_v = sp.lambdify([knowns, s.unknowns], [s.virtual[2], s.virtual[n + 1]], "numpy")
+    if source == "derived":
+        A, b, virtual = s.A, s.b, [s.virtual[2], s.virtual[n + 1]]
+    else:
+        A, b, virtual = _printed_matrices(n)
+    f_A = sp.lambdify([knowns[: n + 1]], A, "numpy")
+    f_b = sp.lambdify([knowns], list(b), "numpy")
+    f_v = sp.lambdify([knowns, s.unknowns], virtual, "numpy")
     return f_A, f_b, f_v
 
 
 def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 0.0,
-                   af: Any = 0.0, t_virtual: Any = None) -> NumericSystem:
+                   af: Any = 0.0, t_virtual: Any = None,
+                   source: Literal["derived", "printed"] = "derived") -> NumericSystem:
     r"""Evaluate the derived ``A``, ``b`` and virtual positions for numbers and solve.
 
     Parameters
@@ -727,6 +751,11 @@ def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 
     t_virtual : (t_a, t_b), optional
         Virtual times, inside the first and last intervals (and ``t_a < t_b``
         for n = 2).  Default: :func:`scara_lab.default_virtual_times`.
+    source : {"derived", "printed"}
+        ``"derived"``: the system of :func:`derive_system`.  ``"printed"``:
+        the paper's formulas as printed (super-diagonal in its intended
+        reading), to see what the errata do to the numbers; n ≥ 4 only,
+        since for n = 2, 3 the printed b rows use the unknown virtual positions.
 
     Returns
     -------
@@ -735,27 +764,40 @@ def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 
     Raises
     ------
     ValueError
-        Bad times, positions, end conditions or virtual times.
+        Bad times, positions, end conditions, virtual times or ``source``.
 
     Notes
     -----
-    The symbolic A and b of :func:`derive_system` are turned into numpy
-    functions with ``sympy.lambdify`` (cached per n) and the system is solved
-    densely with :func:`numpy.linalg.solve`; this is meant for checking, not
-    for speed.
+    The symbolic A and b are turned into numpy functions with
+    ``sympy.lambdify`` (cached per n) and the system is solved densely with
+    :func:`numpy.linalg.solve`; this is meant for checking, not for speed.
+
+    Examples
+    --------
+    >>> from scara_lab.symbolic import numeric_system
+    >>> s = numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 0.5])
+    >>> s.A.shape, s.knots.tolist()
+    ((3, 3), [0.0, 0.5, 1.0, 1.5, 2.0])
     """
     from .splines import _check_virtual_times, default_virtual_times
 
+    if source not in ("derived", "printed"):
+        raise ValueError(f"`source` must be 'derived' or 'printed', got {source!r}")
     t = as_times("t", t)
     qp = as_path_values("q_path", q_path, t.size)
     n = t.size
+    if source == "printed" and n < 4:
+        raise ValueError(
+            f"`source='printed'` needs at least 4 path points (got {n}): for n = 2, 3 the "
+            "printed rows of b use the unknown virtual positions"
+        )
     joints = qp.shape[1:]
     ends = [as_per_joint(name, v, joints) for name, v in
             (("v0", v0), ("a0", a0), ("vf", vf), ("af", af))]
     tv = default_virtual_times(t) if t_virtual is None else _check_virtual_times(t, t_virtual)
     knots = np.concatenate([t[:1], tv[:1], t[1:-1], tv[1:], t[-1:]])
     h = np.diff(knots)
-    f_A, f_b, f_v = _lambdified(n)
+    f_A, f_b, f_v = _lambdified(n, source)
     A = np.asarray(f_A(tuple(h)), dtype=float)
     # Knowns in DerivedSystem.knowns order: Δt_1..Δt_{n+1}, the n path positions
     # (q_1, q_3 … q_n, q_{n+2}), then q̇_1, q̈_1, q̇_{n+2}, q̈_{n+2}.

@@ -339,3 +339,31 @@ def test_bad_reading_and_numeric_input():
         numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], t_virtual=(1.5, 1.8))
     with pytest.raises(ValueError, match="v0"):
         numeric_system([0.0, 1.0, 2.0], [[0.0, 1.0]] * 3, v0=[1.0, 2.0, 3.0])
+
+
+# ----------------------------------------------------------------- the printed system in numbers
+def test_printed_system_right_only_at_rest_from_and_to_zero():
+    """b_1 and b_n carry q_1 and q_{n+2} as stray terms, the other errata vanish
+    at rest: the printed system is right exactly when the motion is rest to
+    rest and starts and ends at position zero."""
+    rng = np.random.default_rng(11)
+    for n in (4, 6):
+        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 2)
+        zero_ends = qq.copy()
+        zero_ends[[0, -1]] = 0.0
+        lib = virtual_point_spline(t, zero_ends, t_virtual=tv)
+        p = numeric_system(t, zero_ends, t_virtual=tv, source="printed")
+        np.testing.assert_allclose(p.x, lib(lib.x[1:-1], 2), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(p.virtual_positions, lib.virtual_positions, atol=1e-9)
+        # From a non-zero position, or with end conditions, it is wrong.
+        for args in ((qq,), (zero_ends, v0, vf, a0, af)):
+            lib = virtual_point_spline(t, *args, t_virtual=tv)
+            p = numeric_system(t, *args, t_virtual=tv, source="printed")
+            assert np.abs(p.x - lib(lib.x[1:-1], 2)).max() > 1e-3
+
+
+def test_printed_source_needs_four_points():
+    with pytest.raises(ValueError, match="at least 4 path points"):
+        numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], source="printed")
+    with pytest.raises(ValueError, match="`source`"):
+        numeric_system([0.0, 1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 1.0], source="paper")
