@@ -37,8 +37,10 @@ The derivation (:func:`derive_system`)
    (row i belongs to knot i+1) and its scaling (the interior diagonal is
    ``2(Δt_i + Δt_{i+1})`` and b carries the factor 6).
 
-Nothing here uses :mod:`scara_lab.splines`; the tests compare
-:func:`numeric_system` with :func:`scara_lab.virtual_point_spline`.
+The derivation uses nothing of :mod:`scara_lab.splines` (only
+:func:`numeric_system` borrows its input checks and default virtual times);
+the tests compare :func:`numeric_system` with
+:func:`scara_lab.virtual_point_spline`.
 
 The comparison (:func:`compare_with_paper`)
 -------------------------------------------
@@ -68,6 +70,16 @@ in transcribing the paper (:func:`printed_system`):
   ``q̇_1 = q̈_1 = q̇_{n+2} = q̈_{n+2} = 0`` in both the printed and the
   derived expressions.
 
+What the comparison finds (n ≥ 4; the tests state it independently):
+the super-diagonal index typo; ``b_1`` has ``q_1`` where ``q̇_1`` belongs;
+``b_{n-1}`` and ``b_n`` have the wrong sign on ``q̈_{n+2} Δt_{n+1}²/3``;
+``b_n`` has ``q_{n+2}`` where ``q̇_{n+2}`` belongs; ``q_2`` and ``q_{n+1}``
+lack their velocity and acceleration terms (right only at rest); eq. (2)
+has ``(t - t_{k+1})`` where ``(t - t_k)`` belongs.  At rest the sign error
+and the virtual-position terms vanish; at rest from and to position zero
+the printed system gives the right numbers
+(``numeric_system(..., source="printed")``).
+
 ``agrees`` means ``sympy.simplify(printed - derived) == 0``; since every
 expression is a rational function of its symbols, it is decided exactly
 (and faster) with ``sympy.cancel``, which returns 0 for exactly the zero
@@ -88,7 +100,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 import sympy as sp
 
-from ._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from ._validate import as_path_values, as_per_joint, as_times
 
 __all__ = [
     "dt",
@@ -96,6 +108,8 @@ __all__ = [
     "qd",
     "qdd",
     "t_knot",
+    "T",
+    "TAU",
     "segment_cubic",
     "SegmentPolynomial",
     "DerivedSystem",
