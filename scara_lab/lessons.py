@@ -313,7 +313,9 @@ def stops(traj: Trajectory, t: Any, atol: float = 1e-9) -> np.ndarray:
     return np.flatnonzero(np.all(np.abs(qd) <= atol, axis=1))
 
 
-def fastest_scaling(traj: Trajectory, robot: Scara | None = None) -> Trajectory:
+def fastest_scaling(
+    traj: Trajectory, robot: Scara | None = None, *, vmax: Any = None, amax: Any = None
+) -> Trajectory:
     """The same path, uniformly sped up or slowed down until a limit is just reached.
 
     :func:`scara_lab.scale_to_limits` only ever slows a trajectory down; for
@@ -322,15 +324,37 @@ def fastest_scaling(traj: Trajectory, robot: Scara | None = None) -> Trajectory:
     the tightest velocity or acceleration limit is met exactly (velocities
     scale by ``1/s``, accelerations by ``1/s²``).
 
+    Parameters
+    ----------
+    traj : Trajectory
+        The trajectory to rescale.
+    robot : Scara, optional
+        Supplies the limits of a 4-joint trajectory; defaults to ``Scara()``.
+    vmax, amax : float or array_like, shape (joints,), optional
+        Limits to use instead of the robot's (both or neither), for
+        trajectories with other than 4 joints.
+
     Raises
     ------
     ValueError
-        If the trajectory does not move (no scale makes it reach a limit).
+        If only one of ``vmax``, ``amax`` is given, if a limit is not
+        positive, or if the trajectory does not move (no scale makes it
+        reach a limit).
     """
-    robot = Scara() if robot is None else robot
+    joints = tuple(traj.c.shape[2:])
+    if (vmax is None) != (amax is None):
+        raise ValueError("give both `vmax` and `amax`, or neither to use the robot's limits")
+    if vmax is None:
+        robot = Scara() if robot is None else robot
+        vmax, amax = robot.velocity_limits, robot.acceleration_limits
+    vm = as_per_joint("vmax", vmax, joints)
+    am = as_per_joint("amax", amax, joints)
+    for name, lim in (("vmax", vm), ("amax", am)):
+        if np.any(lim <= 0):
+            raise ValueError(f"`{name}` must be positive, got {np.ravel(lim).tolist()}")
     peaks = peak_values(traj)
-    s = max(float(np.max(peaks["velocity"] / robot.velocity_limits)),
-            float(np.sqrt(np.max(peaks["acceleration"] / robot.acceleration_limits))))
+    s = max(float(np.max(peaks["velocity"].reshape(joints) / vm)),
+            float(np.sqrt(np.max(peaks["acceleration"].reshape(joints) / am))))
     if not s > 0:
         raise ValueError("`traj` does not move, so no time scaling brings it to a limit")
     return time_scaled(traj, s)

@@ -182,9 +182,23 @@ def test_fastest_scaling_reaches_a_limit_exactly():
         np.testing.assert_allclose(fast(fast.x), traj(traj.x), atol=1e-12)
 
 
-def test_fastest_scaling_refuses_a_standstill():
+def test_fastest_scaling_with_explicit_limits_for_one_joint():
+    traj = virtual_point_spline([0.0, 1.0, 2.5, 3.0], [0.0, 0.5, 2.0, 2.4])
+    fast = fastest_scaling(traj, vmax=1.0, amax=2.0)
+    # Sampled independently of the exact peak search: the tightest limit is met, none broken.
+    t = np.union1d(np.linspace(fast.x[0], fast.x[-1], 20001), fast.x)
+    v, a = np.abs(fast(t, 1)).max(), np.abs(fast(t, 2)).max()
+    assert v <= 1.0 + 1e-9 and a <= 2.0 + 1e-9
+    assert max(v / 1.0, a / 2.0) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_fastest_scaling_refuses_a_standstill_and_half_limits():
     with pytest.raises(ValueError, match="does not move"):
         fastest_scaling(natural_spline([0.0, 1.0], np.zeros((2, 4))), ROBOT)
+    with pytest.raises(ValueError, match="give both `vmax` and `amax`"):
+        fastest_scaling(natural_spline([0.0, 1.0], [0.0, 1.0]), vmax=1.0)
+    with pytest.raises(ValueError, match="`amax` must be positive"):
+        fastest_scaling(natural_spline([0.0, 1.0], [0.0, 1.0]), vmax=1.0, amax=0.0)
 
 
 # ----------------------------------------------------------------- notebook 03: cubic splines
