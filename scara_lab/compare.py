@@ -1,0 +1,401 @@
+"""The model behind the natural-vs-virtual comparison app (notebook 05).
+
+Pure logic, no plotting and no widgets: the state the sliders of
+:class:`scara_lab.widgets.ComparisonApp` edit, the recomputation of both
+splines of section 2 of the paper, and the readouts that app shows.  Every
+number the app displays comes from :meth:`ComparisonModel.result`, so the
+tests check it without a GUI.
+
+The state is a joint path (the course's :func:`~scara_lab.example_path` by
+default), one *chosen* joint whose positions and end conditions the sliders
+move, and the placement of the two virtual points as fractions of the first
+and last intervals.  Each change recomputes, for all four joints,
+
+* the natural spline (zero end accelerations, end velocities left to the
+  data), and
+* the virtual-point spline of Sciavicco & Siciliano (imposed end velocities
+  and accelerations, section 2 of the paper),
+
+and their readouts: the chosen joint's end velocities and accelerations, the
+peak ``|q̇|`` and ``|q̈|`` of every joint (exact, from the coefficients) and
+the limit violations found by :func:`scara_lab.check_limits`.
+
+Indices are 0-based, as in the core's error messages (``t[0]`` is the
+first path point).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_finite_array, as_path_values, as_times
+from .path import example_path, joint_path
+from .robot import JOINT_NAMES, Scara
+from .splines import Trajectory, natural_spline, virtual_point_spline
+from .timing import LimitViolation, check_limits, peak_values
+
+__all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "METHODS"]
+
+#: The two solutions compared, in display order.
+METHODS = ("natural", "virtual")
+
+#: Default number of plotted samples per curve: enough for a smooth cubic on
+#: a screen, few enough that a slider update stays far below a redraw.
+DEFAULT_SAMPLES = 241
+
+
+@dataclass(frozen=True)
+class SplineReadout:
+    """What the app displays for one spline.
+
+    Attributes
+    ----------
+    method : str
+        ``"natural"`` or ``"virtual"``.
+    joint : int
+        The chosen joint the end values refer to.
+    v_start, v_end : float
+        The chosen joint's velocity at the first and last instant.
+    a_start, a_end : float
+        The chosen joint's acceleration there.
+    peak_velocity, peak_acceleration : ndarray, shape (4,)
+        Exact peaks of ``|q̇|`` and ``|q̈|`` per joint.
+    violations : tuple of LimitViolation
+        Every limit exceeded, on any joint (:func:`scara_lab.check_limits`).
+    duration : float
+        Length of the trajectory in s.
+    """
+
+    method: str
+    joint: int
+    v_start: float
+    v_end: float
+    a_start: float
+    a_end: float
+    peak_velocity: np.ndarray
+    peak_acceleration: np.ndarray
+    violations: tuple[LimitViolation, ...]
+    duration: float
+
+    @property
+    def feasible(self) -> bool:
+        """True when no limit is exceeded."""
+        return not self.violations
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """Both splines, their plotted samples and their readouts.
+
+    Attributes
+    ----------
+    joint : int
+        The chosen joint.
+    t_points, q_points : ndarray, shape (n,)
+        Times and chosen-joint positions of the path points.
+    trajectories : dict of str to Trajectory
+        ``"natural"`` and ``"virtual"``, each with all four joints.
+    curves : dict of str to (t, q, qd, qdd)
+        Samples of the chosen joint on a uniform grid, for plotting.
+    readouts : dict of str to SplineReadout
+    virtual_times : ndarray, shape (2,)
+    virtual_positions : ndarray, shape (2,)
+        The chosen joint's positions at the virtual points.
+    revision : int
+        Counts the recomputations of the model (starts at 1).
+    """
+
+    joint: int
+    t_points: np.ndarray
+    q_points: np.ndarray
+    trajectories: dict[str, Trajectory]
+    curves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    readouts: dict[str, SplineReadout]
+    virtual_times: np.ndarray
+    virtual_positions: np.ndarray
+    revision: int
+
+
+class ComparisonModel:
+    """State and recomputation of the natural-vs-virtual comparison.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,), optional
+        Times of the path points (default: those of :func:`example_path`).
+    q : array_like, shape (n, 4), optional
+        Joint positions at the points (default: the example path's joint
+        path on the right elbow branch).
+    robot : Scara, optional
+        The robot whose limits the readouts check.  Default ``Scara()``.
+    joint : int
+        The chosen joint (0 … 3: θ1, θ2, d3, θ4).
+    v0, vf, a0, af : float or array_like, shape (4,)
+        End conditions imposed on the virtual-point spline (rest-to-rest by
+        default).
+    virtual_fractions : (float, float), optional
+        Where the virtual points sit: ``t_a = t[0] + f_a (t[1] - t[0])`` and
+        ``t_b = t[-2] + f_b (t[-1] - t[-2])``, each fraction in (0, 1).  Kept
+        as fractions so that the points follow when their interval changes.
+        Default: the midpoints (0.5, 0.5), or the thirds (1/3, 2/3) for two
+        points, as :func:`scara_lab.default_virtual_times`.
+    samples : int
+        Samples per plotted curve.
+
+    Examples
+    --------
+    >>> from scara_lab.compare import ComparisonModel
+    >>> m = ComparisonModel(joint=0)
+    >>> r = m.set_end_conditions(v0=0.5)
+    >>> round(r.readouts["virtual"].v_start, 12)
+    0.5
+    """
+
+    def __init__(
+        self,
+        t: Any = None,
+        q: Any = None,
+        robot: Scara | None = None,
+        joint: int = 0,
+        v0: Any = 0.0,
+        vf: Any = 0.0,
+        a0: Any = 0.0,
+        af: Any = 0.0,
+        virtual_fractions: tuple[float, float] | None = None,
+        samples: int = DEFAULT_SAMPLES,
+    ) -> None:
+        self.robot = Scara() if robot is None else robot
+        if t is None and q is None:
+            path = example_path()
+            t, q = path.t, joint_path(path.t, path.poses, self.robot)
+        elif t is None or q is None:
+            raise ValueError("`t` and `q` must be given together (or neither, for the example path)")
+        t = as_times("t", t)
+        q = as_path_values("q", q, t.size)
+        if q.ndim != 2 or q.shape[1] != 4:
+            raise ValueError(f"`q` must have shape (n, 4), one column per joint, got {q.shape}")
+        self._t = t.copy()
+        self._q = q.copy()
+        self._joint = _check_joint(joint)
+        self._ends = {name: np.broadcast_to(as_finite_array(name, v), (4,)).astype(float)
+                      for name, v in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))}
+        if virtual_fractions is None:
+            virtual_fractions = (0.5, 0.5) if t.size > 2 else (1.0 / 3.0, 2.0 / 3.0)
+        self._fractions = _check_fractions(virtual_fractions, t.size)
+        if int(samples) < 2:
+            raise ValueError(f"`samples` must be at least 2, got {samples}")
+        self.samples = int(samples)
+        self._revision = 0
+        self._result = self._compute(self._t, self._q, self._fractions)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def t(self) -> np.ndarray:
+        """Times of the path points (a copy)."""
+        return self._t.copy()
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions at the path points, shape (n, 4) (a copy)."""
+        return self._q.copy()
+
+    @property
+    def n_points(self) -> int:
+        """Number of path points."""
+        return int(self._t.size)
+
+    @property
+    def joint(self) -> int:
+        """The chosen joint."""
+        return self._joint
+
+    @property
+    def virtual_fractions(self) -> tuple[float, float]:
+        """Placement of the virtual points in their intervals."""
+        return self._fractions
+
+    @property
+    def virtual_times(self) -> np.ndarray:
+        """Times ``(t_a, t_b)`` of the virtual points."""
+        return _virtual_times(self._t, self._fractions)
+
+    def end_conditions(self, joint: int | None = None) -> dict[str, float]:
+        """``v0``, ``vf``, ``a0``, ``af`` imposed on one joint (default: the chosen one)."""
+        j = self._joint if joint is None else _check_joint(joint)
+        return {k: float(v[j]) for k, v in self._ends.items()}
+
+    @property
+    def result(self) -> ComparisonResult:
+        """The latest recomputation."""
+        return self._result
+
+    # ------------------------------------------------------------------ edits
+    def set_joint(self, joint: int) -> ComparisonResult:
+        """Choose the joint the sliders and plots refer to."""
+        self._joint = _check_joint(joint)
+        return self._recompute()
+
+    def set_time(self, i: int, value: float) -> ComparisonResult:
+        """Move path point ``i`` in time.
+
+        Raises
+        ------
+        ValueError
+            If the times would no longer be strictly increasing (the message
+            names the neighbours), or ``i`` is out of range.  The state is
+            unchanged then.
+        """
+        i = self._check_index(i)
+        t = self._t.copy()
+        t[i] = float(as_finite_array(f"t[{i}]", value, ndim=0))
+        t = as_times("t", t)
+        return self._recompute(t=t)
+
+    def set_times(self, t: Any) -> ComparisonResult:
+        """Replace every time at once (same number of points)."""
+        t = as_times("t", t)
+        if t.size != self.n_points:
+            raise ValueError(f"`t` must keep the {self.n_points} path points, got {t.size} times")
+        return self._recompute(t=t)
+
+    def set_position(self, i: int, value: float, joint: int | None = None) -> ComparisonResult:
+        """Set the position of path point ``i`` of one joint (default: the chosen one)."""
+        i = self._check_index(i)
+        j = self._joint if joint is None else _check_joint(joint)
+        q = self._q.copy()
+        q[i, j] = float(as_finite_array(f"q[{i}, {j}]", value, ndim=0))
+        return self._recompute(q=q)
+
+    def set_end_conditions(self, v0: float | None = None, vf: float | None = None,
+                           a0: float | None = None, af: float | None = None,
+                           joint: int | None = None) -> ComparisonResult:
+        """Impose end velocities / accelerations on one joint of the virtual-point spline.
+
+        Arguments left at ``None`` keep their value.
+        """
+        j = self._joint if joint is None else _check_joint(joint)
+        new = {k: v.copy() for k, v in self._ends.items()}
+        for name, value in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af)):
+            if value is not None:
+                new[name][j] = float(as_finite_array(name, value, ndim=0))
+        return self._recompute(ends=new)
+
+    def set_virtual_fractions(self, fa: float | None = None,
+                              fb: float | None = None) -> ComparisonResult:
+        """Place the virtual points: fractions of the first and last intervals, in (0, 1)."""
+        old_a, old_b = self._fractions
+        fractions = _check_fractions((old_a if fa is None else fa, old_b if fb is None else fb),
+                                     self.n_points)
+        return self._recompute(fractions=fractions)
+
+    # ------------------------------------------------------------------ compute
+    def _check_index(self, i: int) -> int:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+            raise ValueError(f"point index must be an integer, got {i!r}")
+        if not 0 <= i < self.n_points:
+            raise ValueError(f"point index {i} is out of range: valid 0 … {self.n_points - 1}")
+        return int(i)
+
+    def _recompute(self, t: np.ndarray | None = None, q: np.ndarray | None = None,
+                   ends: dict[str, np.ndarray] | None = None,
+                   fractions: tuple[float, float] | None = None) -> ComparisonResult:
+        # Compute first, commit after: a refused edit leaves the state as it was.
+        t = self._t if t is None else t
+        q = self._q if q is None else q
+        fractions = self._fractions if fractions is None else fractions
+        old_ends = self._ends
+        if ends is not None:
+            self._ends = ends
+        try:
+            result = self._compute(t, q, fractions)
+        except Exception:
+            self._ends = old_ends
+            raise
+        self._t, self._q, self._fractions = t, q, fractions
+        self._result = result
+        return result
+
+    def _compute(self, t: np.ndarray, q: np.ndarray,
+                 fractions: tuple[float, float]) -> ComparisonResult:
+        j = self._joint
+        tv = _virtual_times(t, fractions)
+        e = self._ends
+        trajs = {
+            "natural": natural_spline(t, q),
+            "virtual": virtual_point_spline(t, q, e["v0"], e["vf"], e["a0"], e["af"], tv),
+        }
+        grid = np.linspace(t[0], t[-1], self.samples)
+        curves, readouts = {}, {}
+        for name, traj in trajs.items():
+            # Only the chosen joint is plotted: evaluate its column alone.
+            pp = traj.c[:, :, j]
+            curves[name] = (grid,) + _eval_cubic(traj.x, pp, grid)
+            peaks = peak_values(traj)
+            ends = traj(np.array([t[0], t[-1]]), 1)[:, j], traj(np.array([t[0], t[-1]]), 2)[:, j]
+            readouts[name] = SplineReadout(
+                method=name,
+                joint=j,
+                v_start=float(ends[0][0]),
+                v_end=float(ends[0][1]),
+                a_start=float(ends[1][0]),
+                a_end=float(ends[1][1]),
+                peak_velocity=peaks["velocity"],
+                peak_acceleration=peaks["acceleration"],
+                violations=tuple(check_limits(traj, self.robot)),
+                duration=traj.duration,
+            )
+        self._revision += 1
+        return ComparisonResult(
+            joint=j,
+            t_points=t.copy(),
+            q_points=q[:, j].copy(),
+            trajectories=trajs,
+            curves=curves,
+            readouts=readouts,
+            virtual_times=tv,
+            virtual_positions=trajs["virtual"].virtual_positions[:, j].copy(),
+            revision=self._revision,
+        )
+
+
+def _eval_cubic(x: np.ndarray, c: np.ndarray, grid: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity, acceleration of one joint's cubic pieces ``c`` (4, segments)."""
+    i = np.clip(np.searchsorted(x, grid, side="right") - 1, 0, x.size - 2)
+    tau = grid - x[i]
+    c3, c2, c1, c0 = c[0, i], c[1, i], c[2, i], c[3, i]
+    return (((c3 * tau + c2) * tau + c1) * tau + c0,
+            (3.0 * c3 * tau + 2.0 * c2) * tau + c1,
+            6.0 * c3 * tau + 2.0 * c2)
+
+
+def _virtual_times(t: np.ndarray, fractions: tuple[float, float]) -> np.ndarray:
+    fa, fb = fractions
+    return np.array([t[0] + fa * (t[1] - t[0]), t[-2] + fb * (t[-1] - t[-2])])
+
+
+def _check_joint(joint: Any) -> int:
+    if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= joint < 4:
+        raise ValueError(f"`joint` must be 0, 1, 2 or 3 ({', '.join(JOINT_NAMES)}), got {joint!r}")
+    return int(joint)
+
+
+def _check_fractions(fractions: Any, n: int) -> tuple[float, float]:
+    f = as_finite_array("virtual_fractions", fractions, ndim=1)
+    if f.shape != (2,):
+        raise ValueError(f"`virtual_fractions` must be two numbers (f_a, f_b), got shape {f.shape}")
+    for k, name in enumerate(("f_a", "f_b")):
+        if not 0.0 < f[k] < 1.0:
+            raise ValueError(
+                f"`virtual_fractions[{k}]` ({name}) = {f[k]:g} must lie strictly between 0 and 1 "
+                f"(a virtual point strictly inside its interval)"
+            )
+    if n == 2 and not f[0] < f[1]:
+        raise ValueError(
+            f"with two path points both virtual points share one interval: "
+            f"`virtual_fractions[0]` = {f[0]:g} must be below `virtual_fractions[1]` = {f[1]:g}"
+        )
+    return float(f[0]), float(f[1])

@@ -1,0 +1,431 @@
+"""The model behind the teach-in (notebook 06, the paper's section 3, Figures 2 and 3).
+
+Pure logic, no plotting and no widgets.  The user of the paper's Matlab
+interface places a sequence of points with the mouse in the robot's
+workspace, in the xy plane and along z (Figure 2), and gives each a time and
+an orientation; inverse kinematics turns them into joint positions, and the
+chosen interpolation, "natural" or "virtual points", gives the joint
+position, velocity and acceleration profiles and the end effector's path
+(Figure 3).  :class:`TeachInModel` is that pipeline as an editable state:
+every edit builds the candidate path, runs :func:`scara_lab.joint_path` and
+the spline, and commits only when all of it succeeds, so that an unreachable
+point is refused with a clear :class:`~scara_lab.UnreachableError` and the
+previous path stays as it was.
+
+:class:`scara_lab.widgets.TeachInApp` turns mouse clicks into these calls.
+Indices are 0-based, as in the core's error messages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._validate import as_finite_array
+from .path import PathPoints, example_path, joint_path
+from .robot import Elbow, Scara
+from .splines import Trajectory, natural_spline, virtual_point_spline
+from .timing import LimitViolation, check_limits, peak_values
+
+__all__ = ["TeachInModel", "TeachResult", "TEACH_METHODS"]
+
+#: The interpolations the teach-in offers (section 3: "natural" or "virtual points").
+TEACH_METHODS = ("natural", "virtual")
+
+#: Samples of the plotted profiles and Cartesian path.
+DEFAULT_SAMPLES = 241
+
+
+@dataclass(frozen=True)
+class TeachResult:
+    """One recomputation of the teach-in: path, joint trajectory and readouts.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Times of the path points.
+    poses : ndarray, shape (n, 4)
+        ``(x, y, z, φ)`` of the path points.
+    q : ndarray, shape (n, 4)
+        Their joint positions (one elbow branch, unwrapped).
+    trajectory : Trajectory
+        The joint trajectory (natural or virtual-point spline).
+    samples : (t, q, qd, qdd)
+        The trajectory on a uniform grid: ``(N,)`` and three ``(N, 4)``.
+    cartesian : ndarray, shape (N, 4)
+        The end effector's reference path ``(x, y, z, φ)`` at those samples
+        (forward kinematics of ``samples[1]``): Figure 3, right.
+    peak_velocity, peak_acceleration : ndarray, shape (4,)
+        Exact peaks of ``|q̇|`` and ``|q̈|`` per joint.
+    violations : tuple of LimitViolation
+        :func:`scara_lab.check_limits` of the trajectory.
+    method, elbow : str
+    revision : int
+        Counts the recomputations (1 for the starting path).
+    """
+
+    t: np.ndarray
+    poses: np.ndarray
+    q: np.ndarray
+    trajectory: Trajectory
+    samples: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    cartesian: np.ndarray
+    peak_velocity: np.ndarray
+    peak_acceleration: np.ndarray
+    violations: tuple[LimitViolation, ...]
+    method: str
+    elbow: str
+    revision: int
+
+    @property
+    def n_points(self) -> int:
+        """Number of path points."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Length of the trajectory in s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def feasible(self) -> bool:
+        """True when no limit is exceeded."""
+        return not self.violations
+
+
+class TeachInModel:
+    """Editable path points and the trajectory through them.
+
+    Parameters
+    ----------
+    points : PathPoints, optional
+        The starting points (default: :func:`scara_lab.example_path`).
+    robot : Scara, optional
+        Default ``Scara()``.
+    elbow : {"right", "left"}
+        The elbow branch kept for the whole path.
+    method : {"natural", "virtual"}
+        The interpolation.  The virtual-point spline is rest-to-rest (zero
+        end velocities and accelerations), as in the paper's Figure 3.
+    samples : int
+        Samples of the plotted profiles.
+
+    Raises
+    ------
+    UnreachableError
+        If the starting points are out of reach.
+
+    Examples
+    --------
+    >>> from scara_lab.teach import TeachInModel
+    >>> m = TeachInModel()
+    >>> m.n_points
+    6
+    >>> m.add_point(-0.2, 0.4)
+    6
+    >>> m.n_points, float(m.t[-1])
+    (7, 3.6)
+    """
+
+    def __init__(self, points: PathPoints | None = None, robot: Scara | None = None,
+                 elbow: Elbow = "right", method: str = "virtual",
+                 samples: int = DEFAULT_SAMPLES) -> None:
+        self.robot = Scara() if robot is None else robot
+        points = example_path() if points is None else points
+        if not isinstance(points, PathPoints):
+            raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
+        self._initial = (points.t.copy(), points.poses.copy())
+        self._method = _check_method(method)
+        self._elbow = _check_elbow(elbow)
+        if int(samples) < 2:
+            raise ValueError(f"`samples` must be at least 2, got {samples}")
+        self.samples = int(samples)
+        self._revision = 0
+        self._selected: int | None = None
+        self._t, self._poses = self._initial[0].copy(), self._initial[1].copy()
+        self._result = self._compute(self._t, self._poses, self._method, self._elbow)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def t(self) -> np.ndarray:
+        """Times of the points (a copy)."""
+        return self._t.copy()
+
+    @property
+    def poses(self) -> np.ndarray:
+        """``(x, y, z, φ)`` of the points, shape (n, 4) (a copy)."""
+        return self._poses.copy()
+
+    @property
+    def n_points(self) -> int:
+        """Number of points."""
+        return int(self._t.size)
+
+    @property
+    def method(self) -> str:
+        """``"natural"`` or ``"virtual"``."""
+        return self._method
+
+    @property
+    def elbow(self) -> str:
+        """``"right"`` or ``"left"``."""
+        return self._elbow
+
+    @property
+    def selected(self) -> int | None:
+        """The selected point (the one the time/orientation widgets edit), or None."""
+        return self._selected
+
+    @property
+    def result(self) -> TeachResult:
+        """The latest recomputation."""
+        return self._result
+
+    def points(self) -> PathPoints:
+        """The current points as :class:`~scara_lab.PathPoints`."""
+        return PathPoints(self._t.copy(), self._poses.copy())
+
+    # ------------------------------------------------------------------ edits
+    def select(self, i: int | None) -> None:
+        """Select point ``i`` (or nothing with None)."""
+        self._selected = None if i is None else self._check_index(i)
+
+    def add_point(self, x: float, y: float, z: float | None = None, phi: float | None = None,
+                  t: float | None = None) -> int:
+        """Add a point and select it; return its index.
+
+        Parameters
+        ----------
+        x, y : float
+            Position in the xy plane, in m (a click in Figure 2, left).
+        z, phi : float, optional
+            Height and tool angle; default: those of the point before it in time.
+        t : float, optional
+            Its time.  Default: after the last point, one last interval later
+            (the path grows at its end, as points are placed in sequence).
+            A given time inserts the point in time order.
+
+        Raises
+        ------
+        UnreachableError
+            If the point (or the path through it) is out of reach; nothing changes.
+        ValueError
+            If ``t`` equals the time of an existing point.
+        """
+        x = _scalar("x", x)
+        y = _scalar("y", y)
+        if t is None:
+            step = self._t[-1] - self._t[-2] if self.n_points > 1 else 0.6
+            t_new, k = float(self._t[-1] + step), self.n_points
+        else:
+            t_new = _scalar("t", t)
+            k = int(np.searchsorted(self._t, t_new))
+            if k < self.n_points and self._t[k] == t_new:
+                raise ValueError(f"`t` = {t_new:g} s is already the time of point {k}; "
+                                 "two points need distinct times")
+        ref = self._poses[max(k - 1, 0)]
+        pose = np.array([x, y, ref[2] if z is None else _scalar("z", z),
+                         ref[3] if phi is None else _scalar("phi", phi)])
+        self._commit(np.insert(self._t, k, t_new), np.insert(self._poses, k, pose, axis=0))
+        self._selected = k
+        return k
+
+    def insert_at_time(self, t: float, z: float) -> int:
+        """Add a point at time ``t`` and height ``z`` (a click in Figure 2, right).
+
+        Its xy position and tool angle are those of the current path at ``t``
+        (so the path keeps its shape in the plane and only its height
+        changes), or of the first / last point when ``t`` lies before / after
+        the path.
+        """
+        t = _scalar("t", t)
+        z = _scalar("z", z)
+        if t <= self._t[0]:
+            ref = self._poses[0]
+        elif t >= self._t[-1]:
+            ref = self._poses[-1]
+        else:
+            ref = self.robot.fk(self._result.trajectory(t))
+        return self.add_point(ref[0], ref[1], z=z, phi=ref[3], t=t)
+
+    def move_point(self, i: int, x: float, y: float) -> None:
+        """Move point ``i`` in the xy plane (a drag in Figure 2, left)."""
+        self.set_pose(i, x=x, y=y)
+
+    def set_z(self, i: int, z: float) -> None:
+        """Set the height of point ``i``, in m."""
+        self.set_pose(i, z=z)
+
+    def set_orientation(self, i: int, phi: float) -> None:
+        """Set the tool angle φ of point ``i``, in rad."""
+        self.set_pose(i, phi=phi)
+
+    def set_pose(self, i: int, x: float | None = None, y: float | None = None,
+                 z: float | None = None, phi: float | None = None) -> None:
+        """Change any coordinates of point ``i``; None keeps a coordinate."""
+        i = self._check_index(i)
+        poses = self._poses.copy()
+        for k, (name, v) in enumerate((("x", x), ("y", y), ("z", z), ("phi", phi))):
+            if v is not None:
+                poses[i, k] = _scalar(name, v)
+        self._commit(self._t, poses)
+
+    def set_time(self, i: int, t: float) -> None:
+        """Set the time of point ``i``; it must stay between its neighbours.
+
+        Raises
+        ------
+        ValueError
+            Naming the neighbours' times, when the order would change.
+        """
+        i = self._check_index(i)
+        t = _scalar("t", t)
+        self._check_time_order(i, t)
+        times = self._t.copy()
+        times[i] = t
+        self._commit(times, self._poses)
+
+    def move_point_tz(self, i: int, t: float, z: float) -> None:
+        """Set time and height of point ``i`` at once (a drag in Figure 2, right)."""
+        i = self._check_index(i)
+        t = _scalar("t", t)
+        z = _scalar("z", z)
+        self._check_time_order(i, t)
+        times, poses = self._t.copy(), self._poses.copy()
+        times[i], poses[i, 2] = t, z
+        self._commit(times, poses)
+
+    def delete_point(self, i: int) -> None:
+        """Remove point ``i`` (a spline needs at least two points)."""
+        i = self._check_index(i)
+        if self.n_points <= 2:
+            raise ValueError("cannot delete: a trajectory needs at least 2 points")
+        self._commit(np.delete(self._t, i), np.delete(self._poses, i, axis=0))
+        if self._selected is not None:
+            if self._selected == i:
+                self._selected = min(i, self.n_points - 1)
+            elif self._selected > i:
+                self._selected -= 1
+
+    def set_method(self, method: str) -> None:
+        """Choose ``"natural"`` or ``"virtual"``."""
+        method = _check_method(method)
+        self._commit(self._t, self._poses, method=method)
+
+    def set_elbow(self, elbow: Elbow) -> None:
+        """Choose the elbow branch (refused when the path is out of reach on it)."""
+        elbow = _check_elbow(elbow)
+        self._commit(self._t, self._poses, elbow=elbow)
+
+    def fit_times_to_limits(self) -> float:
+        """Stretch all times uniformly until no velocity or acceleration limit is exceeded.
+
+        Velocities scale with ``1/s`` and accelerations with ``1/s²`` when
+        time is stretched by ``s``; both splines scale exactly this way
+        (rest-to-rest ends, virtual points at fixed fractions of their
+        intervals), so ``s = max(1, v_peak/v_max, sqrt(a_peak/a_max))`` makes
+        the worst joint touch its limit.  Positions, and so joint-limit
+        violations, do not change.  Returns ``s``.
+        """
+        r = self._result
+        s = max(1.0, float(np.max(r.peak_velocity / self.robot.velocity_limits)),
+                float(np.sqrt(np.max(r.peak_acceleration / self.robot.acceleration_limits))))
+        if s > 1.0:
+            # A hair more than s, so that rounding cannot leave a peak a few ulps over.
+            s *= 1.0 + 1e-12
+            t0 = self._t[0]
+            self._commit(t0 + s * (self._t - t0), self._poses)
+        return s
+
+    def reset(self) -> None:
+        """Back to the starting points (method and elbow kept)."""
+        self._commit(self._initial[0].copy(), self._initial[1].copy())
+        self._selected = None
+
+    # ------------------------------------------------------------------ hit tests
+    def nearest_point(self, x: float, y: float, radius: float) -> int | None:
+        """The point nearest to ``(x, y)`` in the plane within ``radius`` m, or None."""
+        d = np.hypot(self._poses[:, 0] - x, self._poses[:, 1] - y)
+        i = int(np.argmin(d))
+        return i if d[i] <= radius else None
+
+    def nearest_point_tz(self, t: float, z: float, t_radius: float,
+                         z_radius: float) -> int | None:
+        """The point nearest to ``(t, z)`` in the z panel, within an ellipse of the given radii."""
+        d = np.hypot((self._t - t) / t_radius, (self._poses[:, 2] - z) / z_radius)
+        i = int(np.argmin(d))
+        return i if d[i] <= 1.0 else None
+
+    # ------------------------------------------------------------------ compute
+    def _check_index(self, i: Any) -> int:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+            raise ValueError(f"point index must be an integer, got {i!r}")
+        if not 0 <= i < self.n_points:
+            raise ValueError(f"point index {i} is out of range: valid 0 … {self.n_points - 1}")
+        return int(i)
+
+    def _check_time_order(self, i: int, t: float) -> None:
+        """Raise unless time ``t`` for point ``i`` keeps the points in time order."""
+        lo = self._t[i - 1] if i > 0 else -np.inf
+        hi = self._t[i + 1] if i + 1 < self.n_points else np.inf
+        if lo < t < hi:
+            return
+        if i > 0 and i + 1 < self.n_points:
+            where = f"strictly between {lo:g} s (point {i - 1}) and {hi:g} s (point {i + 1})"
+        elif i > 0:
+            where = f"after {lo:g} s (point {i - 1})"
+        else:
+            where = f"before {hi:g} s (point {i + 1})"
+        raise ValueError(f"time of point {i} must stay in order, {where}; got {t:g} s")
+
+    def _commit(self, t: np.ndarray, poses: np.ndarray, method: str | None = None,
+                elbow: str | None = None) -> None:
+        method = self._method if method is None else method
+        elbow = self._elbow if elbow is None else elbow
+        result = self._compute(t, poses, method, elbow)   # raises before anything changes
+        self._t, self._poses = result.t, result.poses
+        self._method, self._elbow = method, elbow
+        self._result = result
+
+    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str) -> TeachResult:
+        # Section 3: Cartesian points -> inverse kinematics -> joint path ...
+        q = joint_path(t, poses, self.robot, elbow)
+        pts = PathPoints(t, poses)
+        # ... -> the chosen cubic interpolation (section 2).
+        traj = natural_spline(pts.t, q) if method == "natural" else virtual_point_spline(pts.t, q)
+        grid = np.linspace(pts.t[0], pts.t[-1], self.samples)
+        qs, qds, qdds = traj(grid), traj(grid, 1), traj(grid, 2)
+        peaks = peak_values(traj)
+        self._revision += 1
+        return TeachResult(
+            t=pts.t.copy(),
+            poses=pts.poses.copy(),
+            q=q,
+            trajectory=traj,
+            samples=(grid, qs, qds, qdds),
+            cartesian=self.robot.fk(qs),
+            peak_velocity=peaks["velocity"],
+            peak_acceleration=peaks["acceleration"],
+            violations=tuple(check_limits(traj, self.robot)),
+            method=method,
+            elbow=elbow,
+            revision=self._revision,
+        )
+
+
+def _scalar(name: str, value: Any) -> float:
+    return float(as_finite_array(name, value, ndim=0))
+
+
+def _check_method(method: Any) -> str:
+    if method not in TEACH_METHODS:
+        raise ValueError(f'`method` must be "natural" or "virtual", got {method!r}')
+    return str(method)
+
+
+def _check_elbow(elbow: Any) -> str:
+    if elbow not in ("right", "left"):
+        raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
+    return str(elbow)

@@ -1,0 +1,228 @@
+"""The teach-in model of notebook 06: edits, refusals, and the pipeline checked independently."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+import scara_lab as sl
+from scara_lab.teach import TeachInModel
+
+
+@pytest.fixture
+def model():
+    return TeachInModel()
+
+
+def fk_by_hand(q, l1=0.325, l2=0.275):
+    """Forward kinematics written out (independent of Scara.fk)."""
+    t1, t2, d3, t4 = q.T
+    return np.stack([l1 * np.cos(t1) + l2 * np.cos(t1 + t2), l1 * np.sin(t1) + l2 * np.sin(t1 + t2),
+                     d3, t1 + t2 + t4], axis=-1)
+
+
+def same_angle(a, b):
+    return np.allclose(np.cos(a), np.cos(b)) and np.allclose(np.sin(a), np.sin(b))
+
+
+def test_starts_from_the_example_path(model):
+    p = sl.example_path()
+    r = model.result
+    assert r.n_points == 6 and r.method == "virtual" and r.elbow == "right" and r.revision == 1
+    assert np.array_equal(r.t, p.t) and np.array_equal(r.poses, p.poses)
+    assert model.selected is None
+
+
+def test_pipeline_passes_through_the_points(model):
+    r = model.result
+    # The joint positions reach the poses (angles modulo 2π for φ).
+    p = fk_by_hand(r.q)
+    assert np.allclose(p[:, :3], r.poses[:, :3]) and same_angle(p[:, 3], r.poses[:, 3])
+    # The trajectory passes through them; its Cartesian path through the poses.
+    assert np.allclose(r.trajectory(r.t), r.q)
+    ts, qs, qds, qdds = r.samples
+    assert np.allclose(r.cartesian, fk_by_hand(qs))
+    # Rest to rest (virtual points, zero end conditions), checked by finite differences.
+    h = 1e-6
+    assert np.allclose((r.trajectory(h) - r.trajectory(0.0)) / h, 0.0, atol=1e-4)
+    assert np.allclose(qds, r.trajectory(ts, 1)) and np.allclose(qdds, r.trajectory(ts, 2))
+
+
+def test_natural_method_is_scipys_natural_spline(model):
+    model.set_method("natural")
+    r = model.result
+    cs = CubicSpline(r.t, r.q, bc_type="natural")
+    ts = r.samples[0]
+    assert np.allclose(r.trajectory(ts), cs(ts)) and np.allclose(r.trajectory(ts, 2), cs(ts, 2))
+    assert r.trajectory.method == "natural"
+
+
+def test_add_point_appends_one_interval_later(model):
+    i = model.add_point(-0.2, 0.4)
+    assert i == 6 and model.selected == 6 and model.n_points == 7
+    assert model.t[-1] == pytest.approx(3.6)
+    assert np.allclose(model.poses[-1], [-0.2, 0.4, 0.03, 1.6])   # z, φ of the point before
+    assert model.result.revision == 2
+
+
+def test_add_point_with_time_inserts_in_order(model):
+    i = model.add_point(0.3, 0.2, z=0.05, phi=0.2, t=1.5)
+    assert i == 3 and np.all(np.diff(model.t) > 0)
+    assert np.allclose(model.poses[3], [0.3, 0.2, 0.05, 0.2])
+    with pytest.raises(ValueError, match="already the time of point 3"):
+        model.add_point(0.3, 0.1, t=1.5)
+
+
+@pytest.mark.parametrize("x, y, z, match", [
+    (0.7, 0.0, None, "outside the reachable annulus"),
+    (0.02, 0.04, None, "outside the reachable annulus"),
+    (0.0, 0.1, None, "beyond its joint limit"),
+    (-0.2, 0.4, 0.3, "outside the stroke"),
+])
+def test_unreachable_points_are_refused_and_nothing_changes(model, x, y, z, match):
+    before = model.result
+    with pytest.raises(sl.UnreachableError, match=match):
+        model.add_point(x, y, z=z)
+    assert model.result is before and model.n_points == 6
+    with pytest.raises(sl.UnreachableError):
+        model.move_point(2, x, y) if z is None else model.set_z(2, z)
+    assert model.result is before
+
+
+def test_move_point_and_orientation(model):
+    model.move_point(2, 0.3, 0.1)
+    r = model.result
+    assert np.allclose(r.poses[2, :2], (0.3, 0.1))
+    assert np.allclose(fk_by_hand(r.q[2:3])[0, :2], (0.3, 0.1))
+    q_before = r.q[2].copy()
+    model.set_orientation(2, 0.7 + 0.5)
+    # φ = θ1 + θ2 + θ4: only the wrist turns, by the same angle.
+    assert model.result.q[2, 3] - q_before[3] == pytest.approx(0.5)
+    assert np.allclose(model.result.q[2, :3], q_before[:3])
+
+
+def test_set_time_keeps_the_order(model):
+    model.set_time(2, 1.0)
+    assert model.t[2] == 1.0
+    with pytest.raises(ValueError, match=r"point 2 must stay in order, strictly between 0.6 s "
+                                         r"\(point 1\) and 1.8 s \(point 3\); got 1.9 s"):
+        model.set_time(2, 1.9)
+    with pytest.raises(ValueError, match=r"after 2.4 s \(point 4\)"):
+        model.set_time(5, 2.0)
+    with pytest.raises(ValueError, match=r"before 0.6 s \(point 1\)"):
+        model.set_time(0, 0.7)
+    assert model.t[2] == 1.0
+
+
+def test_move_point_tz(model):
+    model.move_point_tz(3, 1.7, 0.05)
+    assert model.t[3] == 1.7 and model.poses[3, 2] == 0.05
+    with pytest.raises(ValueError, match="stay in order"):
+        model.move_point_tz(3, 2.5, 0.05)
+
+
+def test_delete_point_and_selection(model):
+    model.select(4)
+    model.delete_point(1)
+    assert model.n_points == 5 and model.selected == 3
+    model.delete_point(3)
+    assert model.selected == 3         # the next point takes its place
+    model.delete_point(3)
+    assert model.selected == 2         # the last one was deleted: the new last
+    model.delete_point(0)
+    assert model.n_points == 2
+    with pytest.raises(ValueError, match="at least 2 points"):
+        model.delete_point(0)
+
+
+def test_insert_at_time_lies_on_the_path(model):
+    expected = model.robot.fk(model.result.trajectory(1.5))
+    i = model.insert_at_time(1.5, 0.05)
+    assert i == 3
+    assert np.allclose(model.poses[3], [expected[0], expected[1], 0.05, expected[3]])
+    # Before the start / after the end: the first / last point's xy and φ.
+    j = model.insert_at_time(5.0, 0.1)
+    assert j == model.n_points - 1 and np.allclose(model.poses[j, [0, 1, 3]],
+                                                   sl.example_path().poses[-1, [0, 1, 3]])
+    k = model.insert_at_time(-0.5, 0.1)
+    assert k == 0 and np.allclose(model.poses[0, [0, 1, 3]], sl.example_path().poses[0, [0, 1, 3]])
+
+
+def test_hit_tests(model):
+    x, y = model.poses[2, :2]
+    assert model.nearest_point(x + 0.01, y, 0.02) == 2
+    assert model.nearest_point(x + 0.05, y, 0.02) is None
+    assert model.nearest_point_tz(1.21, 0.158, 0.05, 0.01) == 2
+    assert model.nearest_point_tz(1.5, 0.158, 0.05, 0.01) is None
+
+
+def test_elbow_switch(model):
+    model.set_elbow("left")
+    assert np.all(model.result.q[:, 1] < 0)
+    assert np.allclose(fk_by_hand(model.result.q)[:, :3], model.poses[:, :3])
+
+
+def test_elbow_switch_refused_when_a_point_is_out_of_reach_on_it(model):
+    robot = model.robot
+    # A point the right branch reaches and the left does not (found on a grid).
+    grid = [(x, y) for x in np.linspace(-0.55, 0.55, 23) for y in np.linspace(-0.55, 0.55, 23)]
+    for x, y in grid:
+        pose = np.array([x, y, 0.03, 1.6])
+        if robot.is_reachable(pose, "right") and not robot.is_reachable(pose, "left"):
+            try:
+                model.add_point(x, y)
+                break
+            except sl.UnreachableError:
+                continue
+    else:  # pragma: no cover
+        pytest.fail("no point found that only the right elbow reaches")
+    before = model.result
+    with pytest.raises(sl.UnreachableError):
+        model.set_elbow("left")
+    assert model.elbow == "right" and model.result is before
+
+
+def test_fit_times_to_limits(model):
+    model.set_time(5, 2.55)            # a 0.15 s last interval
+    assert any(v.quantity == "acceleration" for v in model.result.violations)
+    t_before = model.t
+    s = model.fit_times_to_limits()
+    assert s > 1
+    assert np.allclose(model.t, t_before * s)     # uniform stretch about t[0] = 0
+    r = model.result
+    assert not [v for v in r.violations if v.quantity != "position"]
+    # Independent: dense sampling, and the worst joint sits at its limit.
+    ts = np.linspace(r.t[0], r.t[-1], 100_001)
+    v = np.abs(r.trajectory(ts, 1)).max(axis=0) / model.robot.velocity_limits
+    a = np.abs(r.trajectory(ts, 2)).max(axis=0) / model.robot.acceleration_limits
+    assert max(v.max(), a.max()) <= 1 + 1e-9
+    assert max(v.max(), np.sqrt(a.max())) == pytest.approx(1.0, rel=1e-4)
+    # Feasible already: nothing changes.
+    assert model.fit_times_to_limits() == 1.0
+
+
+def test_reset(model):
+    model.add_point(-0.2, 0.4)
+    model.set_method("natural")
+    model.reset()
+    assert model.n_points == 6 and np.array_equal(model.poses, sl.example_path().poses)
+    assert model.method == "natural"
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda m: m.set_method("linear"), "`method`"),
+    (lambda m: m.set_elbow("up"), "`elbow`"),
+    (lambda m: m.move_point(6, 0.3, 0.1), "out of range"),
+    (lambda m: m.move_point(True, 0.3, 0.1), "integer"),
+    (lambda m: m.add_point(np.nan, 0.1), "`x`"),
+    (lambda m: m.select(-1), "out of range"),
+])
+def test_bad_input(model, call, match):
+    with pytest.raises(ValueError, match=match):
+        call(model)
+
+
+def test_bad_construction():
+    with pytest.raises(ValueError, match="PathPoints"):
+        TeachInModel(points=[[0, 0, 0, 0]])
+    with pytest.raises(ValueError, match="samples"):
+        TeachInModel(samples=0)
