@@ -354,6 +354,8 @@ class ScaraSimulator:
         Periods simulated so far.
     saturated : list of bool
         Which drive hit its torque limit in the last step.
+    applied : list of float
+        The torques the drives applied in the last step (after saturation).
     blocked : frozenset of int
         The seized joints.
 
@@ -364,7 +366,7 @@ class ScaraSimulator:
     calls would cost more than the arithmetic.
     """
 
-    __slots__ = ("dynamics", "dt", "substeps", "q", "qd", "t", "steps", "saturated",
+    __slots__ = ("dynamics", "dt", "substeps", "q", "qd", "t", "steps", "saturated", "applied",
                  "_blocked", "_held", "_k")
 
     def __init__(self, dynamics: ScaraDynamics, q0=None, qd0=None, dt: float = 1e-3,
@@ -387,6 +389,7 @@ class ScaraSimulator:
         self.t = 0.0
         self.steps = 0
         self.saturated = [False] * 4
+        self.applied = [0.0] * 4
         self._blocked: set[int] = set()
         self._held: dict[int, float] = {}
         a, b, c = dynamics.arm_constants
@@ -467,7 +470,7 @@ class ScaraSimulator:
         were); blocked joints do not move.
         """
         lim = self._k[11]
-        t = [0.0] * 4
+        t = self.applied = [0.0] * 4
         sat = self.saturated
         for j in range(4):
             x = tau[j]
