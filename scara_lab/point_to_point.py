@@ -116,9 +116,14 @@ def trapezoidal(
     # Per joint: acceleration a, acceleration time ta (≤ T/2), cruise speed v.
     if am is not None:
         a = np.broadcast_to(am, shape).astype(float)
-        disc = np.maximum(a * a * T * T - 4.0 * a * d, 0.0)
-        v = 0.5 * (a * T - np.sqrt(disc))
-        ta = np.where(d > 0, v / a, 0.0)
+        disc = a * a * T * T - 4.0 * a * d
+        # disc = 0 is the triangular profile of the joint that sets T; rounding
+        # leaves it at ±1e-16 (aT)², whose square root would open a cruise phase
+        # of ~1e-8 T.  Snap it: ta = T/2 with a = 4D/T² lands exactly on qf.
+        tri = disc <= 1e-12 * (a * T) ** 2
+        v = np.where(tri, 2.0 * d / T, 0.5 * (a * T - np.sqrt(np.maximum(disc, 0.0))))
+        a = np.where(tri, 4.0 * d / (T * T), a)
+        ta = np.where(d > 0, np.where(tri, 0.5 * T, v / np.where(a > 0, a, 1.0)), 0.0)
     else:
         ta = np.full(shape, T / 3.0)
         v = 1.5 * d / T

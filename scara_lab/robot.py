@@ -188,7 +188,7 @@ class Scara:
                     f"{JOINT_NAMES[j]} = {val:.4g} {unit} is beyond its joint limit "
                     f"[{lo[j]:.4g}, {hi[j]:.4g}] {unit}"
                 )
-            where = f"{what} {_fmt(tuple(pt))}" if pt else what
+            where = f"{what} {_fmt(tuple(pt))}"
             raise UnreachableError(f"{where}: {reason}")
 
     # ------------------------------------------------------------------ workspace

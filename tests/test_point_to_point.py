@@ -93,3 +93,13 @@ def test_bad_input():
 def test_minimum_time_formula():
     np.testing.assert_allclose(minimum_time(np.array([0.0, 0.2, 1.0]), 1.0, 2.0),
                                [0.0, 2 * np.sqrt(0.1), 1.5])
+
+
+def test_short_move_has_no_sliver_of_cruise():
+    """Regression: rounding in the triangular case opened a 1e-8 s cruise segment."""
+    for d in (0.3, 0.123, 1e-3, 0.49):
+        m = trapezoidal(0.0, d, vmax=1.0, amax=2.0)
+        assert m.x.size == 3, m.x
+        assert float(m(m.duration)) == pytest.approx(d, rel=1e-14)
+    m = trapezoidal([0.0, 0.0], [0.3, 0.1], vmax=1.0, amax=2.0)
+    assert np.diff(m.x).min() > 1e-3
