@@ -1,0 +1,575 @@
+"""Matplotlib figures of the course: the paper's Figures 2 and 3 and the spline comparison.
+
+Each figure is an object that owns its artists and updates them in place
+(``set_data``, then new axis limits), so that the interactive apps of
+:mod:`scara_lab.widgets` never rebuild a figure:
+
+* :class:`WorkspacePlot` — Figure 2: the workspace in the xy plane (the
+  reachable region of one elbow branch, :meth:`scara_lab.Scara.workspace_outline`,
+  inside the annulus ``r_min ≤ r ≤ r_max``) and along z (the quill's stroke),
+  with the path points and the end effector's path.
+* :class:`ProfilesPlot` — Figure 3: position, velocity and acceleration of
+  each joint, with the velocity and acceleration limits, and optionally the
+  resulting Cartesian path.
+* :class:`ComparisonPlot` — the natural and the virtual-point spline of one
+  joint side by side (q, q̇, q̈), for notebook 05.
+
+:func:`figure2`, :func:`figure3` and :func:`comparison_figure` build each one
+on a new figure (``plt.figure()``) or on a given one.  Layouts are fixed
+(``subplots_adjust``), never constrained or tight layouts, which would
+re-run on every redraw.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from .compare import ComparisonModel, ComparisonResult
+from .path import PathPoints, example_path
+from .robot import JOINT_UNITS, Scara
+from .splines import Trajectory
+
+__all__ = [
+    "WorkspacePlot",
+    "ProfilesPlot",
+    "ComparisonPlot",
+    "figure2",
+    "figure3",
+    "comparison_figure",
+    "JOINT_LABELS",
+    "METHOD_COLORS",
+]
+
+#: Axis labels of the joints (θ1, θ2, d3, θ4).
+JOINT_LABELS = ("θ1", "θ2", "d3", "θ4")
+#: One colour per spline, the same in every figure.
+METHOD_COLORS = {"natural": "C0", "virtual": "C1", "trapezoidal": "C2"}
+_LIMIT_STYLE = dict(color="tab:red", lw=0.8, ls="--", alpha=0.8)
+_DERIV = ("", "/s", "/s²")
+_JOINT_TITLES = ("θ1 (shoulder)", "θ2 (elbow)", "d3 (quill)", "θ4 (wrist)")
+_DERIV_NAME = ("position", "velocity", "acceleration")
+
+
+def _quantity_label(j: int, d: int) -> str:
+    """Axis label of derivative ``d`` (0, 1, 2) of joint ``j``, e.g. "θ1 velocity [rad/s]"."""
+    unit = JOINT_UNITS[j] + _DERIV[d]
+    what = ("", " velocity", " accel.")[d]
+    return f"{JOINT_LABELS[j]}{what} [{unit}]"
+
+
+def _fixed_labels(ax: Axes, x: tuple[float, float] | None = None,
+                  y: tuple[float, float] | None = None) -> None:
+    # Fixed axis-label positions: matplotlib otherwise measures every tick
+    # label of the axes (and of its shared siblings) on each redraw to place them.
+    if x is not None:
+        ax.xaxis.set_label_coords(*x)
+    if y is not None:
+        ax.yaxis.set_label_coords(*y)
+
+
+def _few_ticks(ax: Axes, nx: int = 5, ny: int = 4) -> None:
+    # Fewer ticks: tick layout and labels are most of a redraw's cost.
+    ax.xaxis.set_major_locator(MaxNLocator(nx))
+    ax.yaxis.set_major_locator(MaxNLocator(ny))
+
+
+def _span(lo: float, hi: float, margin: float = 0.08, floor: float = 1e-9) -> tuple[float, float]:
+    """Axis limits around ``[lo, hi]`` with a margin; a flat curve gets a small band."""
+    if not np.isfinite(lo) or not np.isfinite(hi):
+        return -1.0, 1.0
+    width = hi - lo
+    pad = margin * width if width > floor else max(abs(hi), 1.0) * 0.05
+    return lo - pad, hi + pad
+
+
+def _fit_ylim(ax: Axes, values: Sequence[np.ndarray], limits: tuple[float, float] | None = None,
+              near: float = 0.5) -> None:
+    """Fit the y-range to the data; show a limit only when the data come near it.
+
+    A limit is brought into view when the data come within ``near`` of the
+    limits' half-range of it, so that a violation is seen as the curve
+    crossing the dashed line while a far-away limit does not flatten the curve.
+    """
+    lo = min(float(np.min(v)) for v in values)
+    hi = max(float(np.max(v)) for v in values)
+    if limits is not None:
+        lmin, lmax = limits
+        reach = near * 0.5 * (lmax - lmin)
+        if hi >= lmax - reach:
+            hi = max(hi, lmax)
+        if lo <= lmin + reach:
+            lo = min(lo, lmin)
+    ax.set_ylim(*_span(lo, hi))
+
+
+def _new_figure(fig: Figure | None, figsize: tuple[float, float]) -> Figure:
+    if fig is not None:
+        fig.clear()
+        return fig
+    return plt.figure(figsize=figsize)
+
+
+# ---------------------------------------------------------------------- Figure 2
+class WorkspacePlot:
+    """The paper's Figure 2: the workspace in the xy plane (left) and along z (right).
+
+    Parameters
+    ----------
+    ax_xy, ax_z : Axes
+        Where to draw the plane and the z panel.  The z panel has time on
+        its horizontal axis, so that each point shows its time and height and
+        the path's z(t) is drawn through them.
+    robot : Scara, optional
+    elbow : {"right", "left"}
+        The branch whose reachable region is shaded.
+
+    Attributes
+    ----------
+    points_xy, selected_xy, path_xy, points_z, selected_z, path_z : Line2D
+        The artists that :meth:`update` changes.
+    labels : list of Text
+        The point numbers (0-based, as in the error messages).
+    """
+
+    def __init__(self, ax_xy: Axes, ax_z: Axes, robot: Scara | None = None,
+                 elbow: str = "right") -> None:
+        self.robot = Scara() if robot is None else robot
+        self.ax_xy, self.ax_z = ax_xy, ax_z
+        self.figure = ax_xy.figure
+        r_min, r_max = self.robot.reach
+        a = np.linspace(0.0, 2 * np.pi, 181)
+        # The annulus r_min ≤ r ≤ r_max bounds what any branch reaches.
+        for r in (r_min, r_max):
+            ax_xy.plot(r * np.cos(a), r * np.sin(a), color="0.6", lw=0.8, ls=":")
+        self.region = ax_xy.fill([0.0], [0.0], color="tab:green", alpha=0.12, lw=0)[0]
+        self.outline = ax_xy.plot([], [], color="tab:green", lw=1.0)[0]
+        self.set_elbow(elbow)
+        ax_xy.plot([0.0], [0.0], marker="+", color="0.3", ms=10, ls="none")
+        self.path_xy = ax_xy.plot([], [], color=METHOD_COLORS["virtual"], lw=1.5)[0]
+        self.points_xy = ax_xy.plot([], [], "o", color="k", ms=6, zorder=4)[0]
+        self.selected_xy = ax_xy.plot([], [], "o", mfc="none", mec="tab:red", ms=13, mew=2,
+                                      zorder=5)[0]
+        self.labels: list[Any] = []
+        lim = 1.08 * r_max
+        ax_xy.set_xlim(-lim, lim)
+        ax_xy.set_ylim(-lim, lim)
+        ax_xy.set_aspect("equal", adjustable="box")
+        ax_xy.set_xlabel("x [m]")
+        ax_xy.set_ylabel("y [m]")
+        ax_xy.set_title("workspace, xy plane", fontsize="medium", y=1.01)
+        _fixed_labels(ax_xy, x=(0.5, -0.08), y=(-0.12, 0.5))
+        _few_ticks(ax_xy, 5, 5)
+
+        z0, z1 = self.robot.z_stroke
+        ax_z.axhspan(z0, z1, color="tab:green", alpha=0.12, lw=0)
+        for z in (z0, z1):
+            ax_z.axhline(z, color="tab:green", lw=1.0)
+        self.path_z = ax_z.plot([], [], color=METHOD_COLORS["virtual"], lw=1.5)[0]
+        self.points_z = ax_z.plot([], [], "o", color="k", ms=6, zorder=4)[0]
+        self.selected_z = ax_z.plot([], [], "o", mfc="none", mec="tab:red", ms=13, mew=2,
+                                    zorder=5)[0]
+        pad = 0.1 * (z1 - z0)
+        ax_z.set_ylim(z0 - pad, z1 + pad)
+        ax_z.set_xlabel("t [s]")
+        ax_z.set_ylabel("z [m]")
+        ax_z.set_title("z axis (stroke)", fontsize="medium", y=1.01)
+        _fixed_labels(ax_z, x=(0.5, -0.08), y=(-0.2, 0.5))
+        _few_ticks(ax_z, 4, 5)
+
+    def set_elbow(self, elbow: str) -> None:
+        """Shade the reachable region of one elbow branch."""
+        xy = self.robot.workspace_outline(elbow)
+        self.outline.set_data(xy[:, 0], xy[:, 1])
+        self.region.set_xy(xy)
+        self.elbow = elbow
+
+    def update(self, t: np.ndarray, poses: np.ndarray, selected: int | None = None,
+               path_t: np.ndarray | None = None, path: np.ndarray | None = None,
+               color: str | None = None) -> None:
+        """Show the points ``(t, poses)``, the selected one and the path ``path`` at ``path_t``."""
+        t = np.asarray(t, dtype=float)
+        poses = np.asarray(poses, dtype=float)
+        self.points_xy.set_data(poses[:, 0], poses[:, 1])
+        self.points_z.set_data(t, poses[:, 2])
+        if selected is None:
+            self.selected_xy.set_data([], [])
+            self.selected_z.set_data([], [])
+        else:
+            self.selected_xy.set_data(poses[selected:selected + 1, 0], poses[selected:selected + 1, 1])
+            self.selected_z.set_data(t[selected:selected + 1], poses[selected:selected + 1, 2])
+        if path is not None:
+            self.path_xy.set_data(path[:, 0], path[:, 1])
+            self.path_z.set_data(path_t, path[:, 2])
+        if color is not None:
+            self.path_xy.set_color(color)
+            self.path_z.set_color(color)
+        # Point numbers: reuse the Text artists, add or remove only the difference.
+        while len(self.labels) < len(t):
+            self.labels.append(self.ax_xy.text(0, 0, "", fontsize="small", color="0.2",
+                                               zorder=6, clip_on=True))
+        while len(self.labels) > len(t):
+            self.labels.pop().remove()
+        offset = 0.018 * np.diff(self.ax_xy.get_xlim())[0]
+        for i, (lab, p) in enumerate(zip(self.labels, poses)):
+            lab.set_position((p[0] + offset, p[1] + offset))
+            lab.set_text(str(i))
+        # The z panel leaves one last interval of room to the right, to add a point there.
+        step = t[-1] - t[-2] if t.size > 1 else 1.0
+        self.ax_z.set_xlim(t[0] - 0.05 * (t[-1] - t[0] + step), t[-1] + step)
+
+    def data_to_canvas_fraction(self, ax: Axes, x: float, y: float) -> tuple[float, float]:
+        """Where data point ``(x, y)`` of ``ax`` lies on the canvas, as fractions from its top left.
+
+        For browser tests: the pixel to click is ``(left + fx * width,
+        top + fy * height)`` of the figure's canvas element.
+        """
+        ax.apply_aspect()
+        px, py = ax.transData.transform((x, y))
+        w, h = self.figure.bbox.width, self.figure.bbox.height
+        return float(px / w), float(1.0 - py / h)
+
+
+def figure2(points: PathPoints | None = None, robot: Scara | None = None, elbow: str = "right",
+            trajectory: Trajectory | None = None, fig: Figure | None = None,
+            samples: int = 241) -> WorkspacePlot:
+    """Draw the paper's Figure 2 (with the path of ``trajectory`` when given).
+
+    Parameters
+    ----------
+    points : PathPoints, optional
+        Default: :func:`scara_lab.example_path`.
+    robot : Scara, optional
+    elbow : {"right", "left"}
+    trajectory : Trajectory, optional
+        A 4-joint trajectory through the points; its Cartesian path is drawn.
+    fig : Figure, optional
+        Drawn on (cleared first); default a new ``plt.figure()``.
+
+    Returns
+    -------
+    WorkspacePlot
+        With ``.figure``, ``.ax_xy`` and ``.ax_z``.
+    """
+    robot = Scara() if robot is None else robot
+    points = example_path() if points is None else points
+    fig = _new_figure(fig, (9.0, 4.6))
+    ax_xy, ax_z = _workspace_axes(fig)
+    plot = WorkspacePlot(ax_xy, ax_z, robot, elbow)
+    path_t = path = None
+    if trajectory is not None:
+        path_t = np.linspace(trajectory.x[0], trajectory.x[-1], samples)
+        path = robot.fk(trajectory(path_t))
+    plot.update(points.t, points.poses, path_t=path_t, path=path)
+    return plot
+
+
+def _workspace_axes(fig: Figure) -> tuple[Axes, Axes]:
+    # Fixed positions (figure fractions): the plane on the left, the z panel on the right.
+    ax_xy = fig.add_axes((0.07, 0.12, 0.50, 0.80))
+    ax_z = fig.add_axes((0.66, 0.12, 0.31, 0.80))
+    return ax_xy, ax_z
+
+
+# ---------------------------------------------------------------------- Figure 3
+class ProfilesPlot:
+    """The paper's Figure 3: joint position, velocity and acceleration profiles.
+
+    Parameters
+    ----------
+    axes : array of Axes, shape (3, 4)
+        Rows: q, q̇, q̈; columns: θ1, θ2, d3, θ4.
+    robot : Scara, optional
+        Its velocity and acceleration limits are drawn dashed (and its joint
+        limits on the position row), each shown when the curve comes near.
+    ax_path : Axes, optional
+        Where to draw the resulting Cartesian path in the xy plane.
+
+    Attributes
+    ----------
+    curves : ndarray of Line2D, shape (3, 4)
+    knots : list of Line2D
+        The path points on the position row.
+    path : Line2D or None
+    """
+
+    def __init__(self, axes: np.ndarray, robot: Scara | None = None,
+                 ax_path: Axes | None = None, color: str = METHOD_COLORS["virtual"]) -> None:
+        self.robot = Scara() if robot is None else robot
+        self.axes = np.asarray(axes)
+        if self.axes.shape != (3, 4):
+            raise ValueError(f"`axes` must be a (3, 4) array (q, q̇, q̈ × 4 joints), "
+                             f"got shape {self.axes.shape}")
+        self.figure = self.axes[0, 0].figure
+        self.limits = np.empty((3, 4, 2))
+        self.limits[0] = self.robot.joint_limits
+        self.limits[1] = np.stack([-self.robot.velocity_limits, self.robot.velocity_limits], -1)
+        self.limits[2] = np.stack([-self.robot.acceleration_limits,
+                                   self.robot.acceleration_limits], -1)
+        self.curves = np.empty((3, 4), dtype=object)
+        self.knots = []
+        for d in range(3):
+            for j in range(4):
+                ax = self.axes[d, j]
+                for lim in self.limits[d, j]:
+                    ax.axhline(lim, **_LIMIT_STYLE)
+                if d:
+                    ax.axhline(0.0, color="0.7", lw=0.6)
+                self.curves[d, j] = ax.plot([], [], color=color, lw=1.5)[0]
+                ax.set_ylabel(_quantity_label(j, d), fontsize="small")
+                _fixed_labels(ax, x=(0.5, -0.2), y=(-0.3, 0.5))
+                ax.tick_params(labelsize="small")
+                _few_ticks(ax, 4, 4)
+                if d == 2:
+                    ax.set_xlabel("t [s]", fontsize="small")
+                else:
+                    ax.tick_params(labelbottom=False)
+        for j in range(4):
+            # A given y keeps matplotlib from re-placing the title on every redraw.
+            self.axes[0, j].set_title(_JOINT_TITLES[j], fontsize="medium", y=1.02)
+        for j in range(4):
+            self.knots.append(self.axes[0, j].plot([], [], "o", color="k", ms=4, zorder=4)[0])
+        self.ax_path = ax_path
+        self.path = None
+        self.path_points = None
+        if ax_path is not None:
+            xy = self.robot.workspace_outline("right")
+            ax_path.plot(xy[:, 0], xy[:, 1], color="tab:green", lw=0.8)
+            self.path = ax_path.plot([], [], color=color, lw=1.5)[0]
+            self.path_points = ax_path.plot([], [], "o", color="k", ms=4)[0]
+            r = 1.08 * self.robot.reach[1]
+            ax_path.set_xlim(-r, r)
+            ax_path.set_ylim(-r, r)
+            ax_path.set_aspect("equal", adjustable="box")
+            ax_path.set_xlabel("x [m]", fontsize="small")
+            ax_path.set_ylabel("y [m]", fontsize="small")
+            ax_path.set_title("Cartesian path", fontsize="medium", y=1.01)
+            ax_path.tick_params(labelsize="small")
+            _few_ticks(ax_path, 4, 4)
+
+    def update(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+               t_points: np.ndarray | None = None, q_points: np.ndarray | None = None,
+               cartesian: np.ndarray | None = None, poses: np.ndarray | None = None,
+               color: str | None = None) -> None:
+        """Show sampled profiles ``(N,)``, ``(N, 4)`` ×3, the path points and the Cartesian path."""
+        t = np.asarray(t, dtype=float)
+        xlim = (float(t[0]), float(t[-1])) if t[-1] > t[0] else (float(t[0]) - 1, float(t[0]) + 1)
+        for d, data in enumerate((q, qd, qdd)):
+            data = np.asarray(data, dtype=float)
+            for j in range(4):
+                ax = self.axes[d, j]
+                line = self.curves[d, j]
+                line.set_data(t, data[:, j])
+                if color is not None:
+                    line.set_color(color)
+                ax.set_xlim(*xlim)
+                extra = [data[:, j]]
+                if d == 0 and q_points is not None:
+                    extra.append(np.asarray(q_points)[:, j])
+                _fit_ylim(ax, extra, tuple(self.limits[d, j]))
+        if t_points is not None and q_points is not None:
+            for j in range(4):
+                self.knots[j].set_data(t_points, np.asarray(q_points)[:, j])
+        if self.path is not None and cartesian is not None:
+            self.path.set_data(cartesian[:, 0], cartesian[:, 1])
+            if color is not None:
+                self.path.set_color(color)
+            if poses is not None:
+                self.path_points.set_data(poses[:, 0], poses[:, 1])
+
+
+def figure3(trajectory: Trajectory, robot: Scara | None = None,
+            points: PathPoints | None = None, cartesian: bool = True,
+            fig: Figure | None = None, samples: int = 241) -> ProfilesPlot:
+    """Draw the paper's Figure 3: joint profiles of ``trajectory`` and its Cartesian path.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A 4-joint trajectory.
+    robot : Scara, optional
+    points : PathPoints, optional
+        The path points, marked on the position row (their joint positions
+        are the trajectory's values at their times).
+    cartesian : bool
+        Add the xy path of the end effector on the right.
+    fig : Figure, optional
+
+    Returns
+    -------
+    ProfilesPlot
+    """
+    robot = Scara() if robot is None else robot
+    if trajectory.c.shape[2:] != (4,):
+        raise ValueError(f"`trajectory` must have 4 joints, got coefficients of shape "
+                         f"{trajectory.c.shape}")
+    fig = _new_figure(fig, (13.0 if cartesian else 11.0, 6.0))
+    axes, ax_path = _profile_axes(fig, cartesian)
+    color = METHOD_COLORS.get(getattr(trajectory, "method", ""), "C1")
+    plot = ProfilesPlot(axes, robot, ax_path, color=color)
+    t = np.linspace(trajectory.x[0], trajectory.x[-1], samples)
+    q = trajectory(t)
+    t_points = q_points = poses = None
+    if points is not None:
+        t_points = points.t
+        q_points = trajectory(points.t)
+        poses = points.poses
+    plot.update(t, q, trajectory(t, 1), trajectory(t, 2), t_points, q_points,
+                robot.fk(q), poses)
+    return plot
+
+
+def _profile_axes(fig: Figure, cartesian: bool) -> tuple[np.ndarray, Axes | None]:
+    right = 0.70 if cartesian else 0.985
+    gs = fig.add_gridspec(3, 4, left=0.06, right=right, bottom=0.09, top=0.93,
+                          wspace=0.55, hspace=0.12)
+    axes = np.empty((3, 4), dtype=object)
+    for d in range(3):
+        for j in range(4):
+            axes[d, j] = fig.add_subplot(gs[d, j], sharex=axes[0, 0] if d or j else None)
+    ax_path = fig.add_axes((0.75, 0.2, 0.235, 0.6)) if cartesian else None
+    return axes, ax_path
+
+
+# ---------------------------------------------------------------------- comparison
+class ComparisonPlot:
+    """Natural and virtual-point spline of one joint side by side (notebook 05).
+
+    Parameters
+    ----------
+    axes : array of Axes, shape (3, 2)
+        Rows q, q̇, q̈; columns natural, virtual (rows share their y-axis so
+        that the two can be compared by eye).
+    robot : Scara, optional
+        Its limits are drawn dashed when the curves come near them.
+
+    Attributes
+    ----------
+    curves : dict of str to list of Line2D
+        Per method, the q, q̇, q̈ curves.
+    points : dict of str to Line2D
+        The path points on the position row.
+    virtual_points : Line2D
+        The two virtual points (virtual column, position row).
+    ends : dict of str to Line2D
+        The end velocities, on the velocity row.
+    """
+
+    def __init__(self, axes: np.ndarray, robot: Scara | None = None) -> None:
+        self.robot = Scara() if robot is None else robot
+        self.axes = np.asarray(axes)
+        if self.axes.shape != (3, 2):
+            raise ValueError(f"`axes` must be a (3, 2) array (q, q̇, q̈ × natural, virtual), "
+                             f"got shape {self.axes.shape}")
+        self.figure = self.axes[0, 0].figure
+        self.curves: dict[str, list[Any]] = {}
+        self.points: dict[str, Any] = {}
+        self.ends: dict[str, Any] = {}
+        self.limit_lines: list[list[Any]] = [[], [], []]
+        titles = {"natural": "natural spline (free end velocities)",
+                  "virtual": "virtual points (imposed end conditions)"}
+        for col, method in enumerate(("natural", "virtual")):
+            color = METHOD_COLORS[method]
+            self.curves[method] = []
+            for d in range(3):
+                ax = self.axes[d, col]
+                for _ in range(2):
+                    self.limit_lines[d].append(ax.axhline(0.0, **_LIMIT_STYLE))
+                if d:
+                    ax.axhline(0.0, color="0.7", lw=0.6)
+                self.curves[method].append(ax.plot([], [], color=color, lw=1.6)[0])
+                ax.tick_params(labelsize="small")
+                _few_ticks(ax, 5, 4)
+                _fixed_labels(ax, x=(0.5, -0.2), y=(-0.11, 0.5))
+                if d < 2:
+                    ax.tick_params(labelbottom=False)
+                if col:
+                    ax.tick_params(labelleft=False)
+            self.points[method] = self.axes[0, col].plot([], [], "o", color="k", ms=5,
+                                                         zorder=4)[0]
+            self.ends[method] = self.axes[1, col].plot([], [], "D", color=color, mec="k",
+                                                       ms=6, zorder=4)[0]
+            self.axes[0, col].set_title(titles[method], fontsize="medium", y=1.02)
+            self.axes[2, col].set_xlabel("t [s]", fontsize="small")
+        self.virtual_points = self.axes[0, 1].plot([], [], "s", mfc="none", mec="tab:red",
+                                                   ms=7, mew=1.5, zorder=5)[0]
+        self._joint: int | None = None
+
+    def _set_joint(self, j: int) -> None:
+        lim = [self.robot.joint_limits[j],
+               (-self.robot.velocity_limits[j], self.robot.velocity_limits[j]),
+               (-self.robot.acceleration_limits[j], self.robot.acceleration_limits[j])]
+        self.limits = [tuple(map(float, v)) for v in lim]
+        for d in range(3):
+            for k, line in enumerate(self.limit_lines[d]):
+                y = self.limits[d][k % 2]
+                line.set_ydata([y, y])
+            self.axes[d, 0].set_ylabel(_quantity_label(j, d), fontsize="small")
+        self._joint = j
+
+    def update(self, result: ComparisonResult) -> None:
+        """Show a :class:`~scara_lab.compare.ComparisonResult` (artists only, no rebuild)."""
+        if result.joint != self._joint:
+            self._set_joint(result.joint)
+        t_pts, q_pts = result.t_points, result.q_points
+        for method in ("natural", "virtual"):
+            t, *data = result.curves[method]
+            for line, y in zip(self.curves[method], data):
+                line.set_data(t, y)
+            self.points[method].set_data(t_pts, q_pts)
+            r = result.readouts[method]
+            self.ends[method].set_data([t_pts[0], t_pts[-1]], [r.v_start, r.v_end])
+        self.virtual_points.set_data(result.virtual_times, result.virtual_positions)
+        t0, t1 = float(t_pts[0]), float(t_pts[-1])
+        pad = 0.02 * (t1 - t0)
+        # One x-range for all (shared); each row's y-range fits both splines.
+        self.axes[0, 0].set_xlim(t0 - pad, t1 + pad)
+        for d in range(3):
+            values = [result.curves[m][d + 1] for m in ("natural", "virtual")]
+            if d == 0:
+                values += [q_pts, result.virtual_positions]
+            _fit_ylim(self.axes[d, 0], values, self.limits[d])
+
+
+def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,
+                      robot: Scara | None = None, fig: Figure | None = None) -> ComparisonPlot:
+    """Draw the natural-vs-virtual comparison of one joint.
+
+    Parameters
+    ----------
+    model : ComparisonModel or ComparisonResult, optional
+        Default: a new :class:`~scara_lab.compare.ComparisonModel` on the
+        example path.
+    robot : Scara, optional
+        Default: the model's robot.
+    fig : Figure, optional
+
+    Returns
+    -------
+    ComparisonPlot
+    """
+    if model is None:
+        model = ComparisonModel(robot=robot)
+    if isinstance(model, ComparisonModel):
+        robot = model.robot if robot is None else robot
+        result = model.result
+    else:
+        result = model
+    fig = _new_figure(fig, (9.0, 6.0))
+    axes = _comparison_axes(fig)
+    plot = ComparisonPlot(axes, robot)
+    plot.update(result)
+    return plot
+
+
+def _comparison_axes(fig: Figure) -> np.ndarray:
+    axes = fig.subplots(3, 2, sharex=True, sharey="row", squeeze=False,
+                        gridspec_kw=dict(left=0.09, right=0.985, bottom=0.08, top=0.94,
+                                         wspace=0.05, hspace=0.1))
+    return axes
+

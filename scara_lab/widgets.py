@@ -1,0 +1,937 @@
+"""The course's interactive apps: the natural-vs-virtual comparison and the teach-in.
+
+Thin views over the pure-logic models :class:`scara_lab.compare.ComparisonModel`
+and :class:`scara_lab.teach.TeachInModel`: widgets call the model, the model
+recomputes, and the figures of :mod:`scara_lab.plots` update their artists
+in place (never rebuilt).  Interactive figures come from ipympl: run
+``%matplotlib widget`` first; each app creates its figures with
+``plt.figure()`` under ``plt.ioff()`` and places ``fig.canvas`` in its layout.
+Under a non-widget backend (Agg in the tests) the apps work the same, with
+an :class:`ipywidgets.Output` in place of the canvas.
+
+Display an app with ``display(app)`` or by ending a cell with it (``app.widget``
+is the root box).  Indices of points are 0-based, as in the error messages.
+
+CSS classes (for browser tests)
+-------------------------------
+Every widget carries a class that starts with ``scara-``.
+
+:class:`ComparisonApp` (notebook 05):
+
+==================================  ==========================================
+``scara-compare-app``               the root box
+``scara-compare-figure``            the ipympl canvas (Output under Agg)
+``scara-compare-joint``             Dropdown: the joint (0 θ1, 1 θ2, 2 d3, 3 θ4)
+``scara-compare-slider-t{i}``       FloatSlider: time of point i (0-based)
+``scara-compare-slider-q{i}``       FloatSlider: the joint's position at point i
+``scara-compare-slider-fa``, ``-fb``  FloatSlider: virtual points' placement
+                                    (fraction of the first / last interval)
+``scara-compare-slider-v0``, ``-vf``, ``-a0``, ``-af``
+                                    FloatSlider: imposed end velocities and
+                                    accelerations (virtual-point spline)
+``scara-compare-slider``            on every slider above
+``scara-readout-{m}-{key}``         HTML readouts, ``m`` in natural, virtual;
+                                    ``key`` in v0, vf, a0, af (the joint's end
+                                    velocities / accelerations), peak-v, peak-a
+                                    (this joint's peak |q̇|, |q̈|), violations
+                                    (all joints; starts with the count)
+``scara-readout``                   on every readout above
+``scara-compare-revision``          HTML "update #N": N grows on each recompute
+``scara-compare-status``            HTML: why an edit was refused (else empty);
+                                    also has ``scara-status-error`` while an
+                                    error is shown
+==================================  ==========================================
+
+Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``,
+``scara-compare-readouts``, ``scara-readout-label``, ``scara-compare-heading``.
+
+:class:`TeachInApp` (notebook 06):
+
+==================================  ==========================================
+``scara-teach-app``                 the root box
+``scara-teach-figure``              Figure 2 canvas: click here (xy plane left,
+                                    z panel right); ipympl's top <canvas>
+                                    takes the clicks
+``scara-teach-profiles``            Figure 3 canvas (joint profiles)
+``scara-teach-mode``                ToggleButtons "add / move", "delete"
+``scara-teach-method``              ToggleButtons "natural", "virtual"
+``scara-teach-elbow``               ToggleButtons "right", "left"
+``scara-teach-selected``            Dropdown: the selected point
+``scara-teach-x``, ``-y``, ``-time``  FloatText of the selected point
+``scara-teach-z``, ``-phi``         FloatSlider of the selected point
+``scara-teach-delete``              Button "delete selected"
+``scara-teach-fit``                 Button "fit times to limits"
+``scara-teach-reset``               Button "reset"
+``scara-teach-npoints``             HTML "<b>N</b> points"
+``scara-teach-duration``            HTML "duration <b>T</b> s"
+``scara-teach-revision``            HTML "trajectory #N (method)": N grows on
+                                    each recompute
+``scara-teach-peaks``               HTML table of peak |q̇|, |q̈| per joint
+``scara-teach-violations``          HTML: "no limit exceeded" or the count and list
+``scara-teach-status``              HTML: last action or why it was refused
+                                    (plus ``scara-status-error`` on refusal)
+==================================  ==========================================
+
+Mouse (teach-in): left click on empty space in the xy plane adds a point at
+the end of the path; in the z panel (time across, height up) it inserts one
+at that time and height.  Left press on a point selects it and a drag moves
+it (in the z panel: its time and height).  Right click on a point, or a
+click in "delete" mode, deletes it.  Unreachable points are refused with a
+message in the status, never an exception.
+"""
+
+from __future__ import annotations
+
+import html
+import re
+from functools import partial
+from types import SimpleNamespace
+from typing import Any, Callable
+
+import ipywidgets as w
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .compare import ComparisonModel, ComparisonResult
+from .path import PathPoints
+from .plots import (METHOD_COLORS, ComparisonPlot, ProfilesPlot, WorkspacePlot, _comparison_axes,
+                    _profile_axes, _workspace_axes)
+from .robot import JOINT_UNITS, Scara, UnreachableError
+from .teach import TeachInModel, TeachResult
+
+__all__ = ["ComparisonApp", "TeachInApp", "figure_widget"]
+
+_JOINT_OPTIONS = [("θ1 (shoulder)", 0), ("θ2 (elbow)", 1), ("d3 (quill)", 2), ("θ4 (wrist)", 3)]
+
+
+def _css(widget: w.DOMWidget, *classes: str) -> Any:
+    for c in classes:
+        widget.add_class(c)
+    return widget
+
+
+def figure_widget(fig: Any, css_class: str) -> tuple[w.DOMWidget, bool]:
+    """The widget that shows ``fig`` in a layout, and whether it is a static stand-in.
+
+    With ipympl the figure's canvas *is* a widget: its header, footer and
+    toolbar are hidden (the toolbar's pan/zoom modes would swallow clicks)
+    and it gets ``css_class``.  Under any other backend an empty
+    :class:`ipywidgets.Output` with that class stands in (the apps then show
+    a static image there when running in a kernel).
+    """
+    canvas = fig.canvas
+    if isinstance(canvas, w.DOMWidget):
+        canvas.header_visible = False
+        canvas.footer_visible = False
+        canvas.toolbar_visible = False
+        canvas.resizable = False
+        canvas.capture_scroll = False
+        canvas.add_class(css_class)
+        toolbar = getattr(canvas, "toolbar", None)
+        if isinstance(toolbar, w.DOMWidget):
+            toolbar.add_class(css_class + "-toolbar")
+        return canvas, False
+    return _css(w.Output(), css_class), True
+
+
+class _App:
+    """What both apps share: figures, a status line, static fallback, display."""
+
+    widget: w.Box
+    status: w.HTML
+    _figures: list[Any]
+    _static: list[tuple[Any, w.Output]]
+    _prefix: str
+
+    def _make_figure(self, figsize: tuple[float, float], css_class: str) -> tuple[Any, w.DOMWidget]:
+        with plt.ioff():
+            fig = plt.figure(figsize=figsize)
+        view, static = figure_widget(fig, css_class)
+        self._figures.append(fig)
+        if static:
+            self._static.append((fig, view))
+        return fig, view
+
+    def _redraw(self, draw: bool = True) -> None:
+        """Redraw the figures; ``draw=False`` (construction) only refreshes static images.
+
+        A new ipympl canvas draws itself when the browser shows it, and a
+        headless Agg figure is drawn by whoever saves it.
+        """
+        if draw:
+            for fig in self._figures:
+                # ipympl: asks the browser for a redraw (coalesced); Agg: draws now.
+                fig.canvas.draw_idle()
+        if self._static and _in_kernel():
+            from IPython.display import display
+
+            for fig, out in self._static:
+                with out:
+                    out.clear_output(wait=True)
+                    display(fig)
+
+    def _set_status(self, message: str, error: bool = False) -> None:
+        text = html.escape(message)
+        self.status.value = f'<span style="color:#b00">{text}</span>' if error else text
+        if error:
+            self.status.add_class("scara-status-error")
+        else:
+            self.status.remove_class("scara-status-error")
+
+    @property
+    def status_text(self) -> str:
+        """The status line as plain text."""
+        return html.unescape(_strip_tags(self.status.value))
+
+    def close(self) -> None:
+        """Close the figures and the widgets (frees their memory)."""
+        for node in self.walk_widgets():
+            node.close()
+        for fig in self._figures:
+            plt.close(fig)
+
+    def _ipython_display_(self) -> None:
+        from IPython.display import display
+
+        display(self.widget)
+
+    def walk_widgets(self) -> list[w.Widget]:
+        """Every widget of the app's layout (depth first), for checks of their CSS classes."""
+        out: list[w.Widget] = []
+        stack: list[Any] = [self.widget]
+        while stack:
+            node = stack.pop()
+            out.append(node)
+            stack.extend(reversed(list(getattr(node, "children", ()))))
+        return out
+
+
+# ---------------------------------------------------------------------- comparison
+class ComparisonApp(_App):
+    """Sliders over the natural and the virtual-point spline of one joint (notebook 05).
+
+    Parameters
+    ----------
+    model : ComparisonModel, optional
+        Default: the example path (:func:`scara_lab.example_path`), joint 0.
+    robot : Scara, optional
+        Used when no model is given.
+    joint : int
+        The joint shown first, when no model is given.
+
+    Attributes
+    ----------
+    model : ComparisonModel
+    plot : ComparisonPlot
+    figure : Figure
+    widget : ipywidgets.Box
+        The root of the layout (display this).
+    time_sliders, position_sliders : list of FloatSlider
+        One per path point.
+    fraction_sliders : dict
+        ``"fa"``, ``"fb"``.
+    end_sliders : dict
+        ``"v0"``, ``"vf"``, ``"a0"``, ``"af"``.
+    readouts : dict of (method, key) to HTML
+    joint_dropdown : Dropdown
+    status, revision : HTML
+
+    Notes
+    -----
+    Sliders have ``continuous_update=False``: a drag recomputes once, when
+    released, instead of queueing one recomputation per pixel.  An edit the
+    model refuses (e.g. a time that overtakes its neighbour) puts the
+    slider back and says why in the status line.
+    """
+
+    def __init__(self, model: ComparisonModel | None = None, robot: Scara | None = None,
+                 joint: int = 0) -> None:
+        self.model = ComparisonModel(robot=robot, joint=joint) if model is None else model
+        self.robot = self.model.robot
+        self._figures, self._static, self._syncing = [], [], False
+        self.figure, self.figure_view = self._make_figure((9.0, 6.0), "scara-compare-figure")
+        self.plot = ComparisonPlot(_comparison_axes(self.figure), self.robot)
+
+        m = self.model
+        n = m.n_points
+        t_max = float(2.0 * m.t[-1]) if m.t[-1] > 0 else float(m.t[-1] - m.t[0]) * 2 + 1
+        slider = partial(w.FloatSlider, continuous_update=False, readout_format=".3f",
+                         style={"description_width": "3.2em"},
+                         layout=w.Layout(width="19em"))
+        self.joint_dropdown = _css(w.Dropdown(options=_JOINT_OPTIONS, value=m.joint,
+                                              description="joint", layout=w.Layout(width="16em")),
+                                   "scara-compare-joint")
+        self.time_sliders = [
+            _css(slider(value=float(m.t[i]), min=min(0.0, float(m.t[0])), max=t_max, step=0.01,
+                        description=f"t[{i}]"),
+                 "scara-compare-slider", f"scara-compare-slider-t{i}")
+            for i in range(n)
+        ]
+        self.position_sliders = [
+            _css(slider(value=0.0, min=-1.0, max=1.0, description=f"q[{i}]"),
+                 "scara-compare-slider", f"scara-compare-slider-q{i}")
+            for i in range(n)
+        ]
+        fa, fb = m.virtual_fractions
+        self.fraction_sliders = {
+            key: _css(slider(value=v, min=0.02, max=0.98, step=0.01, description=key,
+                             readout_format=".2f"),
+                      "scara-compare-slider", f"scara-compare-slider-{key}")
+            for key, v in (("fa", fa), ("fb", fb))
+        }
+        self.end_sliders = {
+            key: _css(slider(value=0.0, min=-1.0, max=1.0, description=key),
+                      "scara-compare-slider", f"scara-compare-slider-{key}")
+            for key in ("v0", "vf", "a0", "af")
+        }
+        self._sync_joint_sliders()
+
+        for i, s in enumerate(self.time_sliders):
+            s.observe(partial(self._on_time, i), names="value")
+        for i, s in enumerate(self.position_sliders):
+            s.observe(partial(self._on_position, i), names="value")
+        for key, s in self.fraction_sliders.items():
+            s.observe(partial(self._on_fraction, key), names="value")
+        for key, s in self.end_sliders.items():
+            s.observe(partial(self._on_end, key), names="value")
+        self.joint_dropdown.observe(self._on_joint, names="value")
+
+        self.readouts: dict[tuple[str, str], w.HTML] = {}
+        rows = [("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
+                ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
+                ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
+                ("violations", "limits exceeded (all joints)")]
+        cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
+        for method in ("natural", "virtual"):
+            color = {"natural": "#1f77b4", "virtual": "#ff7f0e"}[method]
+            cells.append(_css(w.HTML(f'<b style="color:{color}">{method}</b>'),
+                              "scara-readout-label"))
+        for key, label in rows:
+            cells.append(_css(w.HTML(label), "scara-readout-label"))
+            for method in ("natural", "virtual"):
+                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{method}-{key}")
+                self.readouts[(method, key)] = h
+                cells.append(h)
+        grid = _css(w.GridBox(cells, layout=w.Layout(
+            grid_template_columns="13em 14em 14em", grid_gap="0 0.5em")),
+            "scara-compare-readouts")
+        self.revision = _css(w.HTML(""), "scara-compare-revision")
+        self.status = _css(w.HTML(""), "scara-compare-status")
+
+        def group(title: str, items: list[w.Widget]) -> w.VBox:
+            head = _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
+            return _css(w.VBox([head] + items), "scara-compare-group")
+
+        controls = _css(w.VBox([
+            self.joint_dropdown,
+            group("times of the points [s]", self.time_sliders),
+            group("positions of the points", self.position_sliders),
+        ]), "scara-compare-controls")
+        controls2 = _css(w.VBox([
+            group("virtual points (fraction of interval)", list(self.fraction_sliders.values())),
+            group("imposed end conditions (virtual)", list(self.end_sliders.values())),
+            grid, self.revision, self.status,
+        ]), "scara-compare-controls")
+        self.widget = _css(w.VBox([
+            self.figure_view,
+            _css(w.HBox([controls, controls2]), "scara-compare-controls"),
+        ]), "scara-compare-app")
+        self._refresh(self.model.result, draw=False)
+
+    # ------------------------------------------------------------------ programmatic use
+    def set_time(self, i: int, t: float) -> None:
+        """Move the time slider of point ``i`` (as a user would)."""
+        self.time_sliders[i].value = float(t)
+
+    def set_position(self, i: int, q: float) -> None:
+        """Move the position slider of point ``i`` (the chosen joint)."""
+        self.position_sliders[i].value = float(q)
+
+    def set_end_conditions(self, **values: float) -> None:
+        """Move the end-condition sliders, e.g. ``set_end_conditions(v0=0.5, af=-1)``."""
+        for key, v in values.items():
+            if key not in self.end_sliders:
+                raise ValueError(f"unknown end condition {key!r}: valid v0, vf, a0, af")
+            self.end_sliders[key].value = float(v)
+
+    def set_virtual_fractions(self, fa: float | None = None, fb: float | None = None) -> None:
+        """Move the virtual points' sliders."""
+        if fa is not None:
+            self.fraction_sliders["fa"].value = float(fa)
+        if fb is not None:
+            self.fraction_sliders["fb"].value = float(fb)
+
+    def set_joint(self, joint: int) -> None:
+        """Choose the joint (the dropdown)."""
+        self.joint_dropdown.value = int(joint)
+
+    @property
+    def result(self) -> ComparisonResult:
+        """The model's latest result."""
+        return self.model.result
+
+    def readout_text(self, method: str, key: str) -> str:
+        """A readout as plain text, e.g. ``readout_text("natural", "vf")``."""
+        return html.unescape(_strip_tags(self.readouts[(method, key)].value))
+
+    # ------------------------------------------------------------------ handlers
+    def _edit(self, action: Callable[[], Any], revert: Callable[[], None]) -> None:
+        if self._syncing:
+            return
+        try:
+            result = action()
+        except ValueError as exc:
+            self._set_status(f"refused: {exc}", error=True)
+            self._syncing = True
+            try:
+                revert()
+            finally:
+                self._syncing = False
+            return
+        self._set_status("")
+        self._refresh(result)
+
+    def _on_time(self, i: int, change: dict) -> None:
+        self._edit(lambda: self.model.set_time(i, change["new"]),
+                   lambda: setattr(self.time_sliders[i], "value", float(self.model.t[i])))
+
+    def _on_position(self, i: int, change: dict) -> None:
+        j = self.model.joint
+        self._edit(lambda: self.model.set_position(i, change["new"]),
+                   lambda: setattr(self.position_sliders[i], "value", float(self.model.q[i, j])))
+
+    def _on_fraction(self, key: str, change: dict) -> None:
+        kw = {key: change["new"]}
+        k = 0 if key == "fa" else 1
+        self._edit(lambda: self.model.set_virtual_fractions(**kw),
+                   lambda: setattr(self.fraction_sliders[key], "value",
+                                   self.model.virtual_fractions[k]))
+
+    def _on_end(self, key: str, change: dict) -> None:
+        kw = {key: change["new"]}
+        self._edit(lambda: self.model.set_end_conditions(**kw),
+                   lambda: setattr(self.end_sliders[key], "value",
+                                   self.model.end_conditions()[key]))
+
+    def _on_joint(self, change: dict) -> None:
+        if self._syncing:
+            return
+        result = self.model.set_joint(change["new"])
+        self._sync_joint_sliders()
+        self._refresh(result)
+
+    def _sync_joint_sliders(self) -> None:
+        """Ranges and values of the joint-dependent sliders, without triggering recomputes."""
+        m, r = self.model, self.robot
+        j = m.joint
+        lo, hi = (float(v) for v in r.joint_limits[j])
+        vlim, alim = float(r.velocity_limits[j]), float(r.acceleration_limits[j])
+        ends = m.end_conditions()
+        self._syncing = True
+        try:
+            for i, s in enumerate(self.position_sliders):
+                _set_range(s, lo, hi, (hi - lo) / 1000.0, float(m.q[i, j]))
+                s.description = f"q[{i}]"
+                s.tooltip = f"{_JOINT_OPTIONS[j][0]} at point {i} [{JOINT_UNITS[j]}]"
+            for key, s in self.end_sliders.items():
+                lim = vlim if key[0] == "v" else alim
+                _set_range(s, -lim, lim, lim / 200.0, ends[key])
+        finally:
+            self._syncing = False
+
+    def _refresh(self, result: ComparisonResult, draw: bool = True) -> None:
+        self.plot.update(result)
+        j = result.joint
+        u = JOINT_UNITS[j]
+        vlim, alim = self.robot.velocity_limits[j], self.robot.acceleration_limits[j]
+        for method in ("natural", "virtual"):
+            r = result.readouts[method]
+            vals = {"v0": (r.v_start, u + "/s"), "vf": (r.v_end, u + "/s"),
+                    "a0": (r.a_start, u + "/s²"), "af": (r.a_end, u + "/s²")}
+            for key, (v, unit) in vals.items():
+                _set_html(self.readouts[(method, key)], f"{_num(v)} {unit}")
+            pv, pa = r.peak_velocity[j], r.peak_acceleration[j]
+            _set_html(self.readouts[(method, "peak-v")],
+                      _flag(f"{pv:.3f} {u}/s (limit {vlim:g})", pv > vlim * (1 + 1e-9)))
+            _set_html(self.readouts[(method, "peak-a")],
+                      _flag(f"{pa:.3f} {u}/s² (limit {alim:g})", pa > alim * (1 + 1e-9)))
+            _set_html(self.readouts[(method, "violations")], _violations_html(r.violations))
+        _set_html(self.revision, f"update #{result.revision}")
+        self._redraw(draw)
+
+
+# ---------------------------------------------------------------------- teach-in
+class TeachInApp(_App):
+    """The paper's Figure 2 interface with live Figure 3 profiles (notebook 06).
+
+    Parameters
+    ----------
+    model : TeachInModel, optional
+        Default: :func:`scara_lab.example_path` on the right elbow, virtual points.
+    points : PathPoints, optional
+        Starting points, when no model is given.
+    robot : Scara, optional
+    method : {"natural", "virtual"}
+    elbow : {"right", "left"}
+
+    Attributes
+    ----------
+    model : TeachInModel
+    workspace : WorkspacePlot
+        Figure 2 (``.ax_xy``, ``.ax_z``) on :attr:`figure`.
+    profiles : ProfilesPlot
+        Figure 3 on :attr:`profiles_figure`.
+    widget : ipywidgets.Box
+        The root of the layout (display this).
+
+    Notes
+    -----
+    Everything a mouse does goes through :meth:`on_press`, :meth:`on_motion`
+    and :meth:`on_release`, which take matplotlib mouse events (or any object
+    with ``inaxes``, ``xdata``, ``ydata`` and ``button``): tests and
+    notebooks call them, or :meth:`click` and :meth:`drag`, directly.
+    """
+
+    #: Hit radius as a fraction of the axes' span.
+    hit_fraction = 0.035
+
+    def __init__(self, model: TeachInModel | None = None, points: PathPoints | None = None,
+                 robot: Scara | None = None, method: str = "virtual",
+                 elbow: str = "right") -> None:
+        self.model = (TeachInModel(points, robot, elbow=elbow, method=method)
+                      if model is None else model)
+        self.robot = self.model.robot
+        self._figures, self._static, self._syncing = [], [], False
+        self._drag: tuple[str, int] | None = None
+        self.figure, self.figure_view = self._make_figure((9.0, 4.6), "scara-teach-figure")
+        self.workspace = WorkspacePlot(*_workspace_axes(self.figure), self.robot, self.model.elbow)
+        self.profiles_figure, self.profiles_view = self._make_figure((10.5, 5.4),
+                                                                     "scara-teach-profiles")
+        axes, _ = _profile_axes(self.profiles_figure, cartesian=False)
+        self.profiles = ProfilesPlot(axes, self.robot)
+        canvas = self.figure.canvas
+        self._cids = [canvas.mpl_connect("button_press_event", self.on_press),
+                      canvas.mpl_connect("motion_notify_event", self.on_motion),
+                      canvas.mpl_connect("button_release_event", self.on_release)]
+
+        self.mode = _css(w.ToggleButtons(options=[("add / move", "add"), ("delete", "delete")],
+                                         value="add", description="click",
+                                         style={"button_width": "6.5em"}), "scara-teach-mode")
+        self.method = _css(w.ToggleButtons(options=["natural", "virtual"],
+                                           value=self.model.method, description="spline",
+                                           style={"button_width": "6.5em"}), "scara-teach-method")
+        self.elbow = _css(w.ToggleButtons(options=["right", "left"], value=self.model.elbow,
+                                          description="elbow", style={"button_width": "6.5em"}),
+                          "scara-teach-elbow")
+        self.selected = _css(w.Dropdown(options=[("—", -1)], value=-1, description="point",
+                                        layout=w.Layout(width="11em")), "scara-teach-selected")
+        text = partial(w.FloatText, layout=w.Layout(width="11em"),
+                       style={"description_width": "3em"})
+        self.x_text = _css(text(description="x [m]", step=0.01), "scara-teach-x")
+        self.y_text = _css(text(description="y [m]", step=0.01), "scara-teach-y")
+        self.time_text = _css(text(description="t [s]", step=0.05), "scara-teach-time")
+        z0, z1 = self.robot.z_stroke
+        self.z_slider = _css(w.FloatSlider(min=z0, max=z1, step=(z1 - z0) / 200,
+                                           description="z [m]", continuous_update=False,
+                                           readout_format=".3f"), "scara-teach-z")
+        self.phi_slider = _css(w.FloatSlider(min=-2 * np.pi, max=2 * np.pi, step=0.01,
+                                             description="φ [rad]", continuous_update=False,
+                                             readout_format=".2f"), "scara-teach-phi")
+        self.delete_button = _css(w.Button(description="delete selected", icon="trash"),
+                                  "scara-teach-delete")
+        self.fit_button = _css(w.Button(description="fit times to limits"), "scara-teach-fit")
+        self.reset_button = _css(w.Button(description="reset"), "scara-teach-reset")
+        self.npoints = _css(w.HTML(""), "scara-teach-npoints")
+        self.duration = _css(w.HTML(""), "scara-teach-duration")
+        self.revision = _css(w.HTML(""), "scara-teach-revision")
+        self.peaks = _css(w.HTML(""), "scara-teach-peaks")
+        self.violations = _css(w.HTML(""), "scara-teach-violations")
+        self.status = _css(w.HTML(""), "scara-teach-status")
+
+        self.method.observe(self._on_method, names="value")
+        self.elbow.observe(self._on_elbow, names="value")
+        self.selected.observe(self._on_selected, names="value")
+        for widget, setter in ((self.x_text, "x"), (self.y_text, "y"), (self.time_text, "t"),
+                               (self.z_slider, "z"), (self.phi_slider, "phi")):
+            widget.observe(partial(self._on_point_widget, setter), names="value")
+        self.delete_button.on_click(lambda _: self.delete_selected())
+        self.fit_button.on_click(lambda _: self.fit_times())
+        self.reset_button.on_click(lambda _: self.reset())
+
+        point_box = _css(w.VBox([self.selected, self.x_text, self.y_text, self.time_text,
+                                 self.z_slider, self.phi_slider, self.delete_button]),
+                         "scara-teach-point")
+        readouts = _css(w.VBox([_css(w.HBox([self.npoints, self.duration, self.revision],
+                                            layout=w.Layout(grid_gap="0 2em")),
+                                     "scara-teach-summary"),
+                                self.peaks, self.violations, self.status]),
+                        "scara-teach-readouts")
+        side = _css(w.VBox([self.mode, self.method, self.elbow,
+                            _css(w.HBox([self.fit_button, self.reset_button]),
+                                 "scara-teach-buttons"), point_box]),
+                    "scara-teach-controls")
+        self.widget = _css(w.VBox([
+            _css(w.HBox([self.figure_view, side]), "scara-teach-top"),
+            readouts,
+            self.profiles_view,
+        ]), "scara-teach-app")
+        self._set_status("click in the workspace to add a point; drag a point to move it")
+        self._refresh(draw=False)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def result(self) -> TeachResult:
+        """The model's latest result."""
+        return self.model.result
+
+    @property
+    def n_points(self) -> int:
+        """Number of path points."""
+        return self.model.n_points
+
+    # ------------------------------------------------------------------ programmatic use
+    def add_point(self, x: float, y: float, z: float | None = None, phi: float | None = None,
+                  t: float | None = None) -> int | None:
+        """Add a point (as a click does); its index, or None when refused (see the status)."""
+        i = self._try(lambda: self.model.add_point(x, y, z, phi, t))
+        if i is not None:
+            self._set_status(f"added point {i} at x = {x:.3f} m, y = {y:.3f} m, "
+                             f"t = {self.model.t[i]:.3f} s")
+            self._refresh()
+        return i
+
+    def insert_at_time(self, t: float, z: float) -> int | None:
+        """Insert a point at time ``t`` and height ``z`` (a click in the z panel)."""
+        i = self._try(lambda: self.model.insert_at_time(t, z))
+        if i is not None:
+            self._set_status(f"inserted point {i} at t = {t:.3f} s, z = {z:.3f} m")
+            self._refresh()
+        return i
+
+    def move_point(self, i: int, x: float, y: float) -> bool:
+        """Move point ``i`` in the plane; False when refused."""
+        return self._apply(lambda: self.model.move_point(i, x, y),
+                           f"moved point {i} to x = {x:.3f} m, y = {y:.3f} m")
+
+    def delete_point(self, i: int) -> bool:
+        """Delete point ``i``; False when refused (fewer than 2 would remain)."""
+        return self._apply(lambda: self.model.delete_point(i), f"deleted point {i}")
+
+    def delete_selected(self) -> bool:
+        """Delete the selected point (the button)."""
+        if self.model.selected is None:
+            self._set_status("no point selected: click one first", error=True)
+            return False
+        return self.delete_point(self.model.selected)
+
+    def set_time(self, i: int, t: float) -> bool:
+        """Set the time of point ``i``; False when refused."""
+        return self._apply(lambda: self.model.set_time(i, t), f"point {i}: t = {t:.3f} s")
+
+    def set_z(self, i: int, z: float) -> bool:
+        """Set the height of point ``i``; False when refused."""
+        return self._apply(lambda: self.model.set_z(i, z), f"point {i}: z = {z:.3f} m")
+
+    def set_orientation(self, i: int, phi: float) -> bool:
+        """Set the tool angle of point ``i``; False when refused."""
+        return self._apply(lambda: self.model.set_orientation(i, phi),
+                           f"point {i}: φ = {phi:.3f} rad")
+
+    def select(self, i: int | None) -> None:
+        """Select point ``i`` (None: nothing)."""
+        self.model.select(i)
+        self._refresh(redraw_profiles=False)
+
+    def set_method(self, method: str) -> None:
+        """Choose the spline (the toggle)."""
+        self.method.value = method
+
+    def set_elbow(self, elbow: str) -> None:
+        """Choose the elbow branch (the toggle); refused when the path leaves its reach."""
+        self.elbow.value = elbow
+
+    def fit_times(self) -> float:
+        """Stretch the times until no velocity/acceleration limit is exceeded."""
+        s = self.model.fit_times_to_limits()
+        self._set_status("times already within the limits" if s == 1.0 else
+                         f"times stretched by {s:.3f}")
+        self._refresh()
+        return s
+
+    def reset(self) -> None:
+        """Back to the starting points."""
+        self.model.reset()
+        self._set_status("reset to the starting points")
+        self._refresh()
+
+    def click(self, x: float, y: float, panel: str = "xy", button: int = 1) -> None:
+        """A full mouse click (press and release) at data point ``(x, y)`` of a panel.
+
+        ``panel="xy"``: ``(x, y)`` in m in the plane; ``panel="z"``: ``x`` is
+        the time in s and ``y`` the height in m.
+        """
+        ev = self._event(panel, x, y, button)
+        self.on_press(ev)
+        self.on_release(ev)
+
+    def drag(self, i: int, x: float, y: float, panel: str = "xy", steps: int = 4) -> None:
+        """Press on point ``i``, move in ``steps`` steps to ``(x, y)`` and release."""
+        if panel == "xy":
+            x0, y0 = self.model.poses[i, :2]
+        else:
+            x0, y0 = self.model.t[i], self.model.poses[i, 2]
+        self.on_press(self._event(panel, x0, y0, 1))
+        for s in np.linspace(0.0, 1.0, steps + 1)[1:]:
+            self.on_motion(self._event(panel, x0 + s * (x - x0), y0 + s * (y - y0), 1))
+        self.on_release(self._event(panel, x, y, 1))
+
+    def canvas_fraction(self, x: float, y: float, panel: str = "xy") -> tuple[float, float]:
+        """Where data point ``(x, y)`` of a panel lies on the figure canvas.
+
+        Fractions of the canvas width and height from its top-left corner:
+        a browser test clicks at ``(box.x + fx * box.width, box.y + fy * box.height)``
+        of the ``scara-teach-figure`` canvas.
+        """
+        ax = self.workspace.ax_xy if panel == "xy" else self.workspace.ax_z
+        return self.workspace.data_to_canvas_fraction(ax, x, y)
+
+    # ------------------------------------------------------------------ mouse
+    def on_press(self, event: Any) -> None:
+        """Mouse press: add, select-and-start-drag, or delete a point."""
+        panel = self._panel(event)
+        if panel is None or event.xdata is None or event.ydata is None:
+            return
+        x, y = float(event.xdata), float(event.ydata)
+        hit = self._hit(panel, x, y)
+        button = int(getattr(event, "button", 1) or 1)
+        if button == 3 or self.mode.value == "delete":
+            if hit is None:
+                self._set_status("no point there to delete", error=True)
+            else:
+                self.delete_point(hit)
+            return
+        if button != 1:
+            return
+        if hit is not None:
+            self._drag = (panel, hit)
+            self.select(hit)
+            self._set_status(f"selected point {hit}; drag to move it")
+        elif panel == "xy":
+            self.add_point(x, y)
+        else:
+            self.insert_at_time(x, y)
+
+    def on_motion(self, event: Any) -> None:
+        """Mouse move: drag the pressed point (refused moves keep the last good position)."""
+        if self._drag is None:
+            return
+        panel, i = self._drag
+        if self._panel(event) != panel or event.xdata is None or event.ydata is None:
+            return
+        x, y = float(event.xdata), float(event.ydata)
+        if panel == "xy":
+            self._apply(lambda: self.model.move_point(i, x, y),
+                        f"point {i}: x = {x:.3f} m, y = {y:.3f} m")
+        else:
+            def move() -> None:
+                try:
+                    self.model.move_point_tz(i, x, y)
+                except UnreachableError:
+                    raise
+                except ValueError:
+                    # The time would overtake a neighbour: keep the time, move the height.
+                    self.model.set_z(i, y)
+            self._apply(move, f"point {i}: t = {self.model.t[i]:.3f} s, z = {y:.3f} m")
+
+    def on_release(self, event: Any) -> None:
+        """Mouse release: end a drag."""
+        self._drag = None
+
+    # ------------------------------------------------------------------ internals
+    def _event(self, panel: str, x: float, y: float, button: int) -> SimpleNamespace:
+        ax = self.workspace.ax_xy if panel == "xy" else self.workspace.ax_z
+        return SimpleNamespace(inaxes=ax, xdata=float(x), ydata=float(y), button=button,
+                               dblclick=False)
+
+    def _panel(self, event: Any) -> str | None:
+        if event.inaxes is self.workspace.ax_xy:
+            return "xy"
+        if event.inaxes is self.workspace.ax_z:
+            return "z"
+        return None
+
+    def _hit(self, panel: str, x: float, y: float) -> int | None:
+        f = self.hit_fraction
+        if panel == "xy":
+            span = np.diff(self.workspace.ax_xy.get_xlim())[0]
+            return self.model.nearest_point(x, y, f * span)
+        ax = self.workspace.ax_z
+        return self.model.nearest_point_tz(x, y, f * np.diff(ax.get_xlim())[0],
+                                           1.5 * f * np.diff(ax.get_ylim())[0])
+
+    def _try(self, action: Callable[[], Any]) -> Any:
+        try:
+            return action()
+        except ValueError as exc:   # UnreachableError is a ValueError
+            self._set_status(f"refused: {exc}", error=True)
+            return None
+
+    def _apply(self, action: Callable[[], Any], message: str) -> bool:
+        ok = self._try(lambda: (action(), True)[1])
+        if ok:
+            self._set_status(message)
+            self._refresh()
+        return bool(ok)
+
+    def _on_method(self, change: dict) -> None:
+        if self._syncing:
+            return
+        if not self._apply(lambda: self.model.set_method(change["new"]),
+                           f"spline: {change['new']}"):
+            self._syncing = True
+            try:
+                self.method.value = self.model.method
+            finally:
+                self._syncing = False
+
+    def _on_elbow(self, change: dict) -> None:
+        if self._syncing:
+            return
+        if self._apply(lambda: self.model.set_elbow(change["new"]), f"elbow: {change['new']}"):
+            self.workspace.set_elbow(self.model.elbow)
+            self._redraw()
+        else:
+            self._syncing = True
+            try:
+                self.elbow.value = self.model.elbow
+            finally:
+                self._syncing = False
+
+    def _on_selected(self, change: dict) -> None:
+        if self._syncing:
+            return
+        self.select(None if change["new"] < 0 else change["new"])
+
+    def _on_point_widget(self, what: str, change: dict) -> None:
+        if self._syncing:
+            return
+        i = self.model.selected
+        if i is None:
+            return
+        v = float(change["new"])
+        actions = {
+            "x": (lambda: self.model.set_pose(i, x=v), f"point {i}: x = {v:.3f} m"),
+            "y": (lambda: self.model.set_pose(i, y=v), f"point {i}: y = {v:.3f} m"),
+            "t": (lambda: self.model.set_time(i, v), f"point {i}: t = {v:.3f} s"),
+            "z": (lambda: self.model.set_z(i, v), f"point {i}: z = {v:.3f} m"),
+            "phi": (lambda: self.model.set_orientation(i, v), f"point {i}: φ = {v:.3f} rad"),
+        }
+        action, message = actions[what]
+        if not self._apply(action, message):
+            self._sync_point_widgets()      # put the refused value back
+
+    def _sync_point_widgets(self) -> None:
+        m = self.model
+        i = m.selected
+        self._syncing = True
+        try:
+            options = [("—", -1)] + [(str(k), k) for k in range(m.n_points)]
+            if list(self.selected.options) != options:
+                self.selected.options = options
+            self.selected.value = -1 if i is None else i
+            for widget in (self.x_text, self.y_text, self.time_text, self.z_slider,
+                           self.phi_slider, self.delete_button):
+                widget.disabled = i is None
+            if i is not None:
+                x, y, z, phi = m.poses[i]
+                self.x_text.value = round(float(x), 4)
+                self.y_text.value = round(float(y), 4)
+                self.time_text.value = round(float(m.t[i]), 4)
+                self.z_slider.value = float(z)
+                self.phi_slider.value = float(phi)
+        finally:
+            self._syncing = False
+
+    def _refresh(self, redraw_profiles: bool = True, draw: bool = True) -> None:
+        r = self.model.result
+        color = METHOD_COLORS[r.method]
+        ts, qs, qds, qdds = r.samples
+        self.workspace.update(r.t, r.poses, self.model.selected, ts, r.cartesian, color=color)
+        if redraw_profiles:
+            self.profiles.update(ts, qs, qds, qdds, r.t, r.q, color=color)
+        self._sync_point_widgets()
+        _set_html(self.npoints, f"<b>{r.n_points}</b> points")
+        _set_html(self.duration, f"duration <b>{r.duration:.3f}</b> s")
+        _set_html(self.revision, f"trajectory #{r.revision} ({r.method})")
+        _set_html(self.peaks, _peaks_html(r, self.robot))
+        _set_html(self.violations, _violations_html(r.violations))
+        if not redraw_profiles:
+            self.figure.canvas.draw_idle()
+            if self._static and _in_kernel():
+                self._redraw()
+        else:
+            self._redraw(draw)
+
+
+# ---------------------------------------------------------------------- helpers
+def _set_range(s: w.FloatSlider, lo: float, hi: float, step: float, value: float) -> None:
+    with s.hold_trait_notifications():
+        # Widen first so that no intermediate state has min > max.
+        s.max = max(hi, s.max)
+        s.min = min(lo, s.min)
+        s.value = value
+        s.min, s.max = lo, hi
+        s.step = step
+        s.value = value
+
+
+def _set_html(widget: w.HTML, value: str) -> None:
+    # Only a changed value is sent to the browser.
+    if widget.value != value:
+        widget.value = value
+
+
+def _num(v: float) -> str:
+    return f"{0.0 if abs(v) < 5e-13 else v:+.4f}"
+
+
+def _flag(text: str, bad: bool) -> str:
+    return f'<span style="color:#b00"><b>{html.escape(text)}</b></span>' if bad else \
+        html.escape(text)
+
+
+def _violations_html(violations: tuple) -> str:
+    if not violations:
+        return "0: no limit exceeded"
+    items = "".join(f"<li>{html.escape(str(v))}</li>" for v in violations[:4])
+    more = f"<li>… and {len(violations) - 4} more</li>" if len(violations) > 4 else ""
+    return (f'<span style="color:#b00"><b>{len(violations)}</b> exceeded</span>'
+            f'<ul style="margin:0;padding-left:1.2em;font-size:90%">{items}{more}</ul>')
+
+
+def _peaks_html(r: TeachResult, robot: Scara) -> str:
+    head = "".join(f"<th>{name}</th>" for name, _ in _JOINT_OPTIONS)
+    rows = []
+    for label, peaks, lims, suffix in (("peak |q̇|", r.peak_velocity, robot.velocity_limits, "/s"),
+                                       ("peak |q̈|", r.peak_acceleration,
+                                        robot.acceleration_limits, "/s²")):
+        cells = "".join(
+            f"<td>{_flag(f'{p:.3f} {JOINT_UNITS[j]}{suffix}', p > lim * (1 + 1e-9))}"
+            f" <small>/ {lim:g}</small></td>"
+            for j, (p, lim) in enumerate(zip(peaks, lims)))
+        rows.append(f"<tr><th>{label}</th>{cells}</tr>")
+    return (f'<table style="border-spacing:0.8em 0"><tr><th></th>{head}</tr>'
+            f'{"".join(rows)}</table>')
+
+
+def _strip_tags(s: str) -> str:
+    return re.sub(r"<[^>]+>", " ", s).replace("  ", " ").strip()
+
+
+def _in_kernel() -> bool:
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover - IPython ships with ipywidgets
+        return False
+    ip = get_ipython()
+    return ip is not None and getattr(ip, "kernel", None) is not None

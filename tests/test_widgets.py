@@ -1,0 +1,373 @@
+"""The comparison app and the teach-in, driven headless (Agg) as a user would drive them.
+
+Widget values are set as the browser would set them, and mouse events are
+fake objects with the attributes matplotlib's events have.  One test runs
+the apps under ipympl in a subprocess, where the canvas is a widget.
+"""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
+
+import ipywidgets as w  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from scipy.interpolate import CubicSpline  # noqa: E402
+
+import scara_lab as sl  # noqa: E402
+from scara_lab.widgets import ComparisonApp, TeachInApp  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def compare():
+    app = ComparisonApp()
+    yield app
+    app.close()
+
+
+@pytest.fixture
+def teach():
+    app = TeachInApp()
+    # Count redraws instead of rendering two figures with Agg on every event (that is
+    # matplotlib's work, and test_teach_redraws_on_every_change checks it happens).
+    app.draws = []
+    for fig in app._figures:
+        fig.canvas.draw_idle = lambda fig=fig: app.draws.append(fig)
+    yield app
+    app.close()
+
+
+def classes(app):
+    return {c for node in app.walk_widgets() for c in node._dom_classes}
+
+
+def every_widget_has_a_class(app):
+    missing = [type(n).__name__ for n in app.walk_widgets()
+               if not any(c.startswith("scara-") for c in n._dom_classes)]
+    assert missing == []
+
+
+# ---------------------------------------------------------------------- comparison
+def test_compare_css_classes(compare):
+    every_widget_has_a_class(compare)
+    names = classes(compare)
+    expected = {"scara-compare-app", "scara-compare-figure", "scara-compare-joint",
+                "scara-compare-status", "scara-compare-revision",
+                "scara-compare-slider-fa", "scara-compare-slider-fb"}
+    expected |= {f"scara-compare-slider-{k}{i}" for k in "tq" for i in range(6)}
+    expected |= {f"scara-compare-slider-{k}" for k in ("v0", "vf", "a0", "af")}
+    expected |= {f"scara-readout-{m}-{k}" for m in ("natural", "virtual")
+                 for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations")}
+    assert expected <= names
+
+
+def test_compare_headless_figure_stands_in_as_output(compare):
+    assert isinstance(compare.figure_view, w.Output)
+    assert "scara-compare-figure" in compare.figure_view._dom_classes
+
+
+def test_compare_sliders_do_not_update_while_dragged(compare):
+    sliders = (compare.time_sliders + compare.position_sliders
+               + list(compare.fraction_sliders.values()) + list(compare.end_sliders.values()))
+    assert all(not s.continuous_update for s in sliders)
+
+
+def test_compare_readouts_match_scipy(compare):
+    m = compare.model
+    cs = CubicSpline(m.t, m.q[:, 0], bc_type="natural")
+    assert compare.readout_text("natural", "vf") == f"{float(cs(m.t[-1], 1)):+.4f} rad/s"
+    assert compare.readout_text("virtual", "v0") == "+0.0000 rad/s"
+    peak = sl.peak_values(compare.result.trajectories["virtual"])["velocity"][0]
+    assert compare.readout_text("virtual", "peak-v").startswith(f"{peak:.3f} rad/s")
+    assert compare.readout_text("natural", "violations").startswith("0")
+
+
+def test_compare_slider_recomputes_and_updates_artists(compare):
+    line = compare.plot.curves["natural"][0]
+    rev = compare.result.revision
+    before = compare.readout_text("natural", "peak-v")
+    compare.position_sliders[3].value = 0.6
+    r = compare.result
+    assert r.revision == rev + 1 and compare.model.q[3, 0] == 0.6
+    assert compare.plot.curves["natural"][0] is line
+    assert np.allclose(line.get_data()[1], r.curves["natural"][1])
+    assert compare.readout_text("natural", "peak-v") != before
+    assert compare.revision.value == f"update #{r.revision}"
+    compare.set_position(3, float(sl.example_path().t[3] * 0 + 0.13762432))
+
+
+def test_compare_refused_time_springs_back(compare):
+    rev = compare.result.revision
+    compare.set_time(2, 2.5)
+    assert compare.time_sliders[2].value == pytest.approx(compare.model.t[2])
+    assert compare.model.t[2] == 1.2 and compare.result.revision == rev
+    assert "strictly increasing" in compare.status_text
+    assert "scara-status-error" in compare.status._dom_classes
+    compare.set_time(2, 1.1)
+    assert compare.model.t[2] == 1.1 and compare.status_text == ""
+    assert "scara-status-error" not in compare.status._dom_classes
+    compare.set_time(2, 1.2)
+
+
+def test_compare_end_conditions_and_fractions(compare):
+    compare.set_end_conditions(vf=0.5, a0=-2.0)
+    assert compare.readout_text("virtual", "vf") == "+0.5000 rad/s"
+    assert compare.readout_text("virtual", "a0") == "-2.0000 rad/s²"
+    compare.set_end_conditions(vf=0.0, a0=0.0)
+    compare.set_virtual_fractions(fa=0.3)
+    assert compare.result.virtual_times[0] == pytest.approx(0.18)
+    compare.set_virtual_fractions(fa=0.5)
+    with pytest.raises(ValueError, match="unknown end condition"):
+        compare.set_end_conditions(v1=0.0)
+
+
+def test_compare_joint_switch_resets_slider_ranges_in_one_recompute(compare):
+    rev = compare.result.revision
+    compare.set_joint(2)
+    assert compare.result.revision == rev + 1
+    lo, hi = compare.robot.joint_limits[2]
+    for i, s in enumerate(compare.position_sliders):
+        assert (s.min, s.max) == (lo, hi) and s.value == pytest.approx(compare.model.q[i, 2])
+    assert compare.end_sliders["v0"].max == compare.robot.velocity_limits[2]
+    assert compare.end_sliders["af"].min == -compare.robot.acceleration_limits[2]
+    assert compare.readout_text("virtual", "vf").endswith("m/s")
+    compare.set_joint(0)
+
+
+def test_compare_limit_violation_readout(compare):
+    compare.set_time(4, 2.95)
+    r = compare.result
+    n = len(sl.check_limits(r.trajectories["virtual"], compare.robot))
+    assert n > 0 and compare.readout_text("virtual", "violations").startswith(f"{n} exceeded")
+    compare.set_time(4, 2.4)
+    assert compare.readout_text("virtual", "violations").startswith("0")
+
+
+def test_compare_update_draws_the_figure(compare, monkeypatch):
+    drawn = []
+    monkeypatch.setattr(compare.figure.canvas, "draw_idle", lambda: drawn.append(1))
+    compare.set_virtual_fractions(fb=0.4)
+    compare.set_virtual_fractions(fb=0.5)
+    assert len(drawn) == 2
+
+
+# ---------------------------------------------------------------------- teach-in
+def press(app, x, y, panel="xy", button=1):
+    ax = app.workspace.ax_xy if panel == "xy" else app.workspace.ax_z
+    return SimpleNamespace(inaxes=ax, xdata=x, ydata=y, button=button)
+
+
+def test_teach_css_classes(teach):
+    every_widget_has_a_class(teach)
+    expected = {"scara-teach-app", "scara-teach-figure", "scara-teach-profiles",
+                "scara-teach-status", "scara-teach-npoints", "scara-teach-duration",
+                "scara-teach-revision", "scara-teach-peaks", "scara-teach-violations",
+                "scara-teach-mode", "scara-teach-method", "scara-teach-elbow",
+                "scara-teach-selected", "scara-teach-x", "scara-teach-y", "scara-teach-time",
+                "scara-teach-z", "scara-teach-phi", "scara-teach-delete", "scara-teach-fit",
+                "scara-teach-reset"}
+    assert expected <= classes(teach)
+
+
+def test_teach_starts_from_the_example_path(teach):
+    assert teach.n_points == 6 and teach.npoints.value == "<b>6</b> points"
+    assert teach.duration.value == "duration <b>3.000</b> s"
+    assert np.allclose(teach.workspace.points_xy.get_data()[0], sl.example_path().poses[:, 0])
+
+
+def test_teach_click_adds_a_point_and_recomputes(teach):
+    rev = teach.result.revision
+    teach.on_press(press(teach, -0.25, 0.35))
+    teach.on_release(press(teach, -0.25, 0.35))
+    assert teach.n_points == 7 and teach.result.revision == rev + 1
+    assert teach.npoints.value == "<b>7</b> points"
+    assert teach.duration.value == "duration <b>3.600</b> s"
+    assert teach.model.selected == 6 and teach.selected.value == 6
+    assert np.allclose(teach.workspace.points_xy.get_data()[0][-1], -0.25)
+    # The profiles follow: θ1's curve now spans the new duration.
+    assert teach.profiles.curves[0, 0].get_data()[0][-1] == pytest.approx(3.6)
+
+
+def test_teach_unreachable_click_is_refused_in_the_status(teach):
+    rev = teach.result.revision
+    teach.click(0.62, 0.1)                       # no exception
+    assert teach.n_points == 6 and teach.result.revision == rev
+    assert "outside the reachable annulus" in teach.status_text
+    assert "scara-status-error" in teach.status._dom_classes
+    teach.click(-0.25, 0.35)
+    assert "scara-status-error" not in teach.status._dom_classes
+
+
+def test_teach_right_click_and_delete_mode(teach):
+    x, y = teach.model.poses[2, :2]
+    teach.click(x + 0.01, y, button=3)
+    assert teach.n_points == 5
+    teach.click(0.0, -0.5, button=3)             # nothing there
+    assert teach.n_points == 5 and "no point there" in teach.status_text
+    teach.mode.value = "delete"
+    x, y = teach.model.poses[0, :2]
+    teach.click(x, y)
+    assert teach.n_points == 4
+    teach.mode.value = "add"
+    teach.select(1)
+    teach.delete_button.click()
+    assert teach.n_points == 3 and teach.model.selected == 1
+    teach.select(None)
+    assert not teach.delete_selected() and "no point selected" in teach.status_text
+    teach.delete_point(0)
+    assert not teach.delete_point(0) and "at least 2 points" in teach.status_text
+
+
+def test_teach_drag_moves_a_point_and_refuses_unreachable_steps(teach):
+    x0, y0 = teach.model.poses[3, :2]
+    teach.on_press(press(teach, x0, y0))
+    assert teach.model.selected == 3
+    teach.on_motion(press(teach, 0.25, 0.25))
+    assert np.allclose(teach.model.poses[3, :2], (0.25, 0.25))
+    teach.on_motion(press(teach, 0.7, 0.7))      # out of reach: the last good position stays
+    assert np.allclose(teach.model.poses[3, :2], (0.25, 0.25)) and "refused" in teach.status_text
+    teach.on_motion(SimpleNamespace(inaxes=None, xdata=None, ydata=None, button=1))
+    teach.on_release(press(teach, 0.7, 0.7))
+    teach.on_motion(press(teach, 0.3, 0.3))      # released: no more dragging
+    assert np.allclose(teach.model.poses[3, :2], (0.25, 0.25))
+
+
+def test_teach_z_panel_insert_and_drag(teach):
+    expected = teach.robot.fk(teach.result.trajectory(1.5))
+    teach.click(1.5, 0.06, panel="z")
+    k = 3
+    assert teach.model.t[k] == 1.5
+    assert np.allclose(teach.model.poses[k], [expected[0], expected[1], 0.06, expected[3]])
+    teach.drag(k, 1.4, 0.08, panel="z")
+    assert teach.model.t[k] == pytest.approx(1.4) and teach.model.poses[k, 2] == pytest.approx(0.08)
+    # Dragged past a neighbour in time: the height follows, the time stays.
+    teach.drag(k, 2.0, 0.1, panel="z")
+    # Steps at t = 1.55, 1.7 move both; 1.85 and 2.0 would pass point 4 (t = 1.8): z only.
+    assert teach.model.t[k] == pytest.approx(1.7)
+    assert teach.model.poses[k, 2] == pytest.approx(0.1)
+    assert np.all(np.diff(teach.model.t) > 0)
+
+
+def test_teach_point_widgets_edit_the_selected_point(teach):
+    assert teach.x_text.disabled
+    teach.select(2)
+    assert not teach.x_text.disabled and teach.time_text.value == 1.2
+    teach.time_text.value = 1.0
+    assert teach.model.t[2] == 1.0
+    teach.phi_slider.value = 0.9
+    assert teach.model.poses[2, 3] == pytest.approx(0.9)
+    teach.z_slider.value = 0.05
+    assert teach.model.poses[2, 2] == pytest.approx(0.05)
+    teach.x_text.value = 0.3
+    teach.y_text.value = 0.1
+    assert np.allclose(teach.model.poses[2, :2], (0.3, 0.1))
+    teach.time_text.value = 2.0                  # overtakes point 3: refused, put back
+    assert teach.model.t[2] == 1.0 and teach.time_text.value == 1.0
+    assert "stay in order" in teach.status_text
+    teach.x_text.value = 0.9                     # out of reach: refused, put back
+    assert teach.x_text.value == 0.3
+    teach.selected.value = 4
+    assert teach.model.selected == 4 and teach.time_text.value == 2.4
+
+
+def test_teach_method_elbow_fit_reset(teach):
+    teach.set_method("natural")
+    assert teach.result.method == "natural" and "natural" in teach.revision.value
+    assert teach.workspace.path_xy.get_color() == "C0"
+    teach.set_method("virtual")
+    teach.set_elbow("left")
+    assert teach.result.elbow == "left" and np.all(teach.result.q[:, 1] < 0)
+    assert np.allclose(teach.workspace.outline.get_data()[0],
+                       teach.robot.workspace_outline("left")[:, 0])
+    teach.set_elbow("right")
+    teach.set_time(5, 2.55)
+    assert "exceeded" in teach.violations.value
+    teach.fit_button.click()
+    assert "stretched" in teach.status_text
+    assert not [v for v in teach.result.violations if v.quantity != "position"]
+    teach.reset_button.click()
+    assert teach.n_points == 6 and teach.result.duration == 3.0
+
+
+def test_teach_refused_elbow_springs_back(teach):
+    # (−0.45, 0.2): the right branch reaches it; the left would need θ1 beyond its limit.
+    robot = teach.robot
+    pose = np.array([-0.45, 0.2, 0.03, 1.6])
+    assert robot.is_reachable(pose, "right") and not robot.is_reachable(pose, "left")
+    assert teach.add_point(-0.45, 0.2) == 6
+    teach.set_elbow("left")
+    assert teach.model.elbow == "right" and teach.elbow.value == "right"
+    assert "refused" in teach.status_text
+
+
+def test_teach_redraws_on_every_change(teach):
+    teach.click(-0.25, 0.35)
+    assert teach.draws == [teach.figure, teach.profiles_figure]
+    teach.draws.clear()
+    teach.select(2)                              # only the selection ring moves
+    assert teach.draws == [teach.figure]
+
+
+def test_teach_renders_with_agg():
+    app = TeachInApp()
+    app.click(-0.25, 0.35)
+    app.figure.canvas.draw()
+    app.profiles_figure.canvas.draw()
+    assert app.figure.canvas.buffer_rgba().shape[:2] == (460, 900)
+    app.close()
+
+
+def test_teach_ignores_clicks_outside_the_panels(teach):
+    rev = teach.result.revision
+    teach.on_press(SimpleNamespace(inaxes=None, xdata=None, ydata=None, button=1))
+    teach.on_press(SimpleNamespace(inaxes=teach.workspace.ax_xy, xdata=0.3, ydata=-0.3, button=2))
+    assert teach.result.revision == rev and teach.n_points == 6
+
+
+def test_teach_canvas_fraction(teach):
+    fx, fy = teach.canvas_fraction(0.3, -0.3)
+    W, H = teach.figure.bbox.width, teach.figure.bbox.height
+    ev_xy = teach.workspace.ax_xy.transData.inverted().transform((fx * W, (1 - fy) * H))
+    assert np.allclose(ev_xy, (0.3, -0.3))
+    fx, fy = teach.canvas_fraction(1.5, 0.1, panel="z")
+    assert 0.6 < fx < 1 and 0 < fy < 1
+
+
+def test_apps_under_ipympl_place_the_canvas_widget():
+    code = r"""
+import matplotlib
+matplotlib.use("module://ipympl.backend_nbagg")
+import ipywidgets as w
+from ipympl.backend_nbagg import Canvas
+from scara_lab.widgets import ComparisonApp, TeachInApp
+for app, css in ((ComparisonApp(), "scara-compare-figure"), (TeachInApp(), "scara-teach-figure")):
+    c = app.figure.canvas
+    assert isinstance(c, Canvas) and c is app.figure_view, type(c)
+    assert css in c._dom_classes and not c.header_visible and not c.footer_visible
+    assert not c.toolbar_visible and not c.resizable
+    assert any(n is c for n in app.walk_widgets())
+    missing = [type(n).__name__ for n in app.walk_widgets()
+               if not any(k.startswith("scara-") for k in n._dom_classes)]
+    assert not missing, missing
+t = TeachInApp()
+assert "scara-teach-profiles" in t.profiles_figure.canvas._dom_classes
+t.click(-0.25, 0.35)
+assert t.n_points == 7
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().endswith("ok")
+
+
+def test_close_frees_the_figures():
+    app = TeachInApp()
+    nums = set(plt.get_fignums())
+    assert app.figure.number in nums and app.profiles_figure.number in nums
+    app.close()
+    assert app.figure.number not in plt.get_fignums()
