@@ -1,0 +1,48 @@
+"""Homework for the course: checkers with a tutor's feedback, student versions, a grader.
+
+Each exercise asks for one function; its checker ``check_<name>(function)``
+runs it on many randomised cases against the library and answers like a
+tutor: which case failed, expected against got, and a hint (never the
+solution).  A passing checker prints one "passed" line and returns a
+:class:`CheckResult`; a failing one raises :class:`ExerciseFailed` (so that
+the check cell shows as failed) unless called with ``raise_on_fail=False``.
+
+=========================  ======================================================
+checker                    the student writes
+=========================  ======================================================
+``check_ik``               ``ik(x, y, l1, l2, elbow)``: the arm's inverse kinematics
+``check_move_duration``    ``move_duration(q0, qf, vmax, amax)``: a synchronised trapezoid
+``check_natural_accelerations``  ``natural_accelerations(t, q)``: the natural spline's system
+``check_virtual_system``   ``virtual_system(t, q, v0, vf, a0, af, t_virtual)``: A and b
+``check_virtual_positions``  ``virtual_positions(..., m_virtual)``: q_2 and q_{n+1}
+``check_verify_reference_file``  ``verify_reference_file(path)``: a damaged controller file
+=========================  ======================================================
+
+The instructor versions (``instructor/``) hold the solutions between
+``### BEGIN SOLUTION`` and ``### END SOLUTION``; from the command line::
+
+    python -m scara_lab.exercises release --out notebooks/exercises
+    python -m scara_lab.exercises grade SUBMISSIONS --out grades.csv
+
+(:func:`scara_lab.exercises.release.release`, :func:`scara_lab.exercises.grade.grade`).
+"""
+
+from ._framework import CheckResult, ExerciseFailed
+from ._kinematics import check_ik, check_move_duration
+from ._registry import EXERCISES, NOTEBOOKS, Exercise
+from ._splines import (check_natural_accelerations, check_virtual_positions,
+                       check_virtual_system, virtual_system_reference)
+
+__all__ = [
+    "CheckResult",
+    "ExerciseFailed",
+    "Exercise",
+    "EXERCISES",
+    "NOTEBOOKS",
+    "check_ik",
+    "check_move_duration",
+    "check_natural_accelerations",
+    "check_virtual_system",
+    "check_virtual_positions",
+    "virtual_system_reference",
+]

@@ -1,0 +1,506 @@
+"""The homework's checkers, and ``release``: right answers pass, plausible wrong ones fail.
+
+The solutions are taken from the instructor notebooks themselves and the
+stubs from the committed student versions, so the tests check what a
+student gets.  Each checker is also held against an independent reference:
+the virtual-point reference system against the library's spline and the
+sympy derivation of :mod:`scara_lab.symbolic`, the checkers' expected
+values against scipy.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+import scara_lab as sl
+from scara_lab import exercises as ex
+from scara_lab.exercises import release as rel
+from scara_lab.exercises.__main__ import main
+from scara_lab.exercises._splines import _virtual_inputs, virtual_system_reference
+from scara_lab.symbolic import numeric_system
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTRUCTOR = ROOT / "instructor"
+STUDENT = ROOT / "notebooks" / "exercises"
+_DEF = re.compile(r"^def \w+\(", re.M)
+
+
+def notebook_functions(path: Path) -> dict:
+    """The functions a notebook's solution cells define (run in-process, no kernel)."""
+    nb = json.loads(path.read_text(encoding="utf-8"))
+    ns: dict = {"np": np, "sl": sl}
+    for cell in nb["cells"]:
+        src = "".join(cell["source"])
+        if cell["cell_type"] == "code" and _DEF.search(src):
+            exec(compile(src, str(path), "exec"), ns)
+    return ns
+
+
+def checker(name: str):
+    return getattr(ex, ex.EXERCISES[name].checker)
+
+
+def sheet(name: str) -> str:
+    return ex.EXERCISES[name].notebook + ".ipynb"
+
+
+# ----------------------------------------------------------------------------- the registry
+def test_registry_matches_the_notebooks_and_checkers():
+    for stem, names in ex.NOTEBOOKS.items():
+        nb = nbformat.read(INSTRUCTOR / f"{stem}.ipynb", as_version=4)
+        assert tuple(rel.sheet_exercises(nb)) == names, stem
+        assert (STUDENT / f"{stem}.ipynb").exists(), stem
+    for name, e in ex.EXERCISES.items():
+        assert callable(getattr(ex, e.checker)), name
+        assert e.checker in ex.__all__
+
+
+# ----------------------------------------------------------------------------- right and stub
+@pytest.mark.parametrize("name", list(ex.EXERCISES))
+def test_instructor_solution_scores_full_marks(name, capsys):
+    func = notebook_functions(INSTRUCTOR / sheet(name))[name]
+    result = checker(name)(func)
+    assert result.passed and result.points == result.max_points == ex.EXERCISES[name].max_points
+    assert result.cases >= 20
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and "passed" in out[0] and name in out[0], out
+
+
+@pytest.mark.parametrize("name", list(ex.EXERCISES))
+def test_student_stub_scores_zero_with_a_helpful_message(name):
+    func = notebook_functions(STUDENT / sheet(name))[name]
+    with pytest.raises(NotImplementedError):
+        func(**_some_arguments(name))
+    result = checker(name)(func, quiet=True, raise_on_fail=False)
+    assert result.points == 0 and result.max_points == ex.EXERCISES[name].max_points
+    assert "not written yet" in result.message and "NotImplementedError" in result.message
+    with pytest.raises(ex.ExerciseFailed) as info:
+        checker(name)(func)
+    # In a notebook only the tutor's message shows, not a traceback into the checker.
+    assert info.value._render_traceback_() == result.message.splitlines()
+
+
+def _some_arguments(name: str) -> dict:
+    t, q = np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 0.5])
+    return {
+        "ik": dict(x=0.4, y=0.2, l1=0.325, l2=0.275),
+        "move_duration": dict(q0=np.zeros(4), qf=np.ones(4), vmax=np.ones(4), amax=np.ones(4)),
+        "natural_accelerations": dict(t=t, q=q),
+        "virtual_system": dict(t=t, q=q, v0=0, vf=0, a0=0, af=0, t_virtual=np.array([0.5, 1.5])),
+        "virtual_positions": dict(t=t, q=q, v0=0, vf=0, a0=0, af=0,
+                                  t_virtual=np.array([0.5, 1.5]), m_virtual=np.zeros(2)),
+    }.get(name, {})
+
+
+def test_a_checker_needs_a_function_and_survives_bad_answers():
+    r = ex.check_ik(42, quiet=True, raise_on_fail=False)
+    assert r.points == 0 and "needs your function" in r.message
+
+    def raises(x, y, l1, l2, elbow="right"):
+        raise KeyError("oops")
+    r = ex.check_ik(raises, quiet=True, raise_on_fail=False)
+    assert r.points == 0 and "raised KeyError" in r.message
+
+    def nonsense(t, q):
+        return "not numbers"
+    r = ex.check_natural_accelerations(nonsense, quiet=True, raise_on_fail=False)
+    assert r.points == 0 and "not numbers" in r.message
+
+    def mutates(t, q):
+        q[:] = 0.0                      # the checker hands out copies
+        return np.zeros(len(t))
+    r = ex.check_natural_accelerations(mutates, quiet=True, raise_on_fail=False)
+    assert not r.passed
+
+
+def test_a_failure_names_the_case_expected_got_and_a_hint():
+    sol = notebook_functions(INSTRUCTOR / sheet("ik"))["ik"]
+
+    def off_by_a_bit(x, y, l1, l2, elbow="right"):
+        t1, t2 = sol(x, y, l1, l2, elbow)
+        return t1 + 1e-3, t2
+    r = ex.check_ik(off_by_a_bit, quiet=True, raise_on_fail=False)
+    assert not r.passed
+    assert "case 1:" in r.message and "ik(x=" in r.message
+    assert "expected" in r.message and "got" in r.message and "Hint:" in r.message
+    # The call in the message is exact, so the student can paste it and rerun the case.
+    call = re.search(r"ik\(x=.*?\)\n", r.message).group(0)
+    assert eval(call, {"ik": lambda **kw: kw, "np": np})["l1"] > 0
+
+
+def test_the_cases_are_fixed_unless_seeded():
+    sol = notebook_functions(INSTRUCTOR / sheet("ik"))["ik"]
+    assert ex.check_ik(sol, quiet=True).passed
+    assert ex.check_ik(sol, seed=12345, quiet=True).passed
+    wrong = _wrong_elbow(sol)
+    a = ex.check_ik(wrong, quiet=True, raise_on_fail=False).message
+    b = ex.check_ik(wrong, quiet=True, raise_on_fail=False).message
+    c = ex.check_ik(wrong, seed=1, quiet=True, raise_on_fail=False).message
+    assert a == b != c
+
+
+# ----------------------------------------------------------------------------- plausible wrong answers
+def _wrong_elbow(ik):
+    return lambda x, y, l1, l2, elbow="right": ik(x, y, l1, l2,
+                                                 "left" if elbow == "right" else "right")
+
+
+def _ik_arctan(x, y, l1, l2, elbow="right"):
+    c2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1)
+    if abs((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)) > 1 + 1e-9:
+        raise ValueError("out of reach")
+    t2 = np.arccos(c2) * (1 if elbow == "right" else -1)
+    return np.arctan(y / x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2)), t2
+
+
+def _ik_no_clip(x, y, l1, l2, elbow="right"):
+    c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    if abs(c2) > 1 + 1e-9:
+        raise ValueError("out of reach")
+    with np.errstate(invalid="ignore"):
+        t2 = np.arccos(c2) * (1 if elbow == "right" else -1)
+    return np.arctan2(y, x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2)), t2
+
+
+def _ik_never_refuses(x, y, l1, l2, elbow="right"):
+    c2 = np.clip((x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1, 1)
+    t2 = np.arccos(c2) * (1 if elbow == "right" else -1)
+    return np.arctan2(y, x) - np.arctan2(l2 * np.sin(t2), l1 + l2 * np.cos(t2)), t2
+
+
+def _per_joint(q0, qf, vmax, amax, signed=False):
+    d = np.subtract(qf, q0) if signed else np.abs(np.subtract(qf, q0))
+    vmax, amax = np.asarray(vmax, float), np.asarray(amax, float)
+    return np.where(np.abs(d) >= vmax**2 / amax, d / vmax + vmax / amax,
+                    2 * np.sqrt(np.abs(d) / amax))
+
+
+def _md_ignores_acceleration(q0, qf, vmax, amax):
+    return float(np.max(np.abs(np.subtract(qf, q0)) / vmax))
+
+
+def _md_always_trapezoid(q0, qf, vmax, amax):
+    d = np.abs(np.subtract(qf, q0))
+    return float(np.max(d / vmax + np.asarray(vmax) / amax))
+
+
+def _md_signed(q0, qf, vmax, amax):
+    return float(np.max(_per_joint(q0, qf, vmax, amax, signed=True)))
+
+
+def _md_fastest_joint(q0, qf, vmax, amax):
+    t = _per_joint(q0, qf, vmax, amax)
+    return float(np.min(t[t > 0]))
+
+
+def _nat_clamped(t, q):
+    return CubicSpline(t, q, bc_type="clamped")(t, 2)
+
+
+def _nat_not_a_knot(t, q):
+    return CubicSpline(t, q)(t, 2)
+
+
+def _nat_uniform(t, q):
+    """The equally-spaced textbook rows (4h on the diagonal), whatever the times."""
+    n = len(t)
+    h = float(np.mean(np.diff(t)))
+    m = np.zeros(n)
+    if n > 2:
+        A = 4 * h * np.eye(n - 2) + h * np.eye(n - 2, k=1) + h * np.eye(n - 2, k=-1)
+        m[1:-1] = np.linalg.solve(A, 6 * np.diff(q, 2) / h)
+    return m
+
+
+def _nat_interior_only(t, q):
+    return CubicSpline(t, q, bc_type="natural")(t, 2)[1:-1]
+
+
+def _nat_without_6(t, q):
+    return CubicSpline(t, q, bc_type="natural")(t, 2) / 6
+
+
+def _vs_as_printed(t, q, v0, vf, a0, af, t_virtual):
+    """The paper's formulas copied as printed (the super-diagonal read as intended)."""
+    if len(t) < 4:
+        return virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
+    s = numeric_system(t, q, v0, vf, a0, af, t_virtual, source="printed")
+    return s.A, s.b
+
+
+def _vs_printed_b1(t, q, v0, vf, a0, af, t_virtual):
+    A, b = virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
+    h = np.diff(np.concatenate([t[:1], t_virtual[:1], t[1:-1], t_virtual[1:], t[-1:]]))
+    b = b.copy()
+    b[0] += 6 * (v0 - q[0])                # b_1 as printed: q_1 where q̇_1 belongs
+    return A, b
+
+
+def _vs_rest_to_rest(t, q, v0, vf, a0, af, t_virtual):
+    return virtual_system_reference(t, q, 0.0, 0.0, 0.0, 0.0, t_virtual)
+
+
+def _vs_rows_overwritten(t, q, v0, vf, a0, af, t_virtual):
+    """The paper's special rows written one after another: for n = 2, 3 the last one wins."""
+    t, q = np.asarray(t, float), np.asarray(q, float)
+    n = t.size
+    h = np.diff(np.concatenate([t[:1], t_virtual[:1], t[1:-1], t_virtual[1:], t[-1:]]))
+    A, b = np.zeros((n, n)), np.zeros(n)
+    for i in range(n):
+        A[i, i] = 2 * (h[i] + h[i + 1])
+        if i > 0:
+            A[i, i - 1] = h[i]
+        if i < n - 1:
+            A[i, i + 1] = h[i + 1]
+    for i in range(2, n - 2):
+        b[i] = 6 * ((q[i + 1] - q[i]) / h[i + 1] - (q[i] - q[i - 1]) / h[i])
+    head = (q[1] - q[0] - v0 * h[0] - a0 * h[0] ** 2 / 3) / h[1]
+    tail = (q[-1] - q[-2] - vf * h[n] + af * h[n] ** 2 / 3) / h[n - 1]
+    A[0, 0] += h[0] + h[0] ** 2 / h[1]
+    A[n - 1, n - 1] += h[n] + h[n] ** 2 / h[n - 1]
+    A[1, 0] = h[1] - h[0] ** 2 / h[1]
+    A[n - 2, n - 1] = h[n - 1] - h[n] ** 2 / h[n - 1]
+    b[0] = 6 * (head - v0 - a0 * h[0] / 2)
+    if n >= 3:
+        b[1] = 6 * ((q[2] - q[1]) / h[2] - head)
+        b[n - 2] = 6 * (tail - (q[-2] - q[-3]) / h[n - 2])
+    b[n - 1] = 6 * (vf - af * h[n] / 2 - tail)
+    return A, b
+
+
+def _vs_superdiagonal_shifted(t, q, v0, vf, a0, af, t_virtual):
+    A, b = virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
+    h = np.diff(np.concatenate([t[:1], t_virtual[:1], t[1:-1], t_virtual[1:], t[-1:]]))
+    A = A.copy()
+    for i in range(1, len(t) - 2):
+        A[i, i + 1] = h[i + 2]
+    return A, b
+
+
+def _vp_printed(t, q, v0, vf, a0, af, t_virtual, m_virtual):
+    h1, hl = t_virtual[0] - t[0], t[-1] - t_virtual[1]
+    return q[0] + h1**2 * m_virtual[0] / 6, q[-1] + hl**2 * m_virtual[1] / 6
+
+
+def _vp_end_sign(t, q, v0, vf, a0, af, t_virtual, m_virtual):
+    h1, hl = t_virtual[0] - t[0], t[-1] - t_virtual[1]
+    return (q[0] + h1 * v0 + h1**2 * a0 / 3 + h1**2 * m_virtual[0] / 6,
+            q[-1] + hl * vf + hl**2 * af / 3 + hl**2 * m_virtual[1] / 6)
+
+
+def _vp_constant_acceleration(t, q, v0, vf, a0, af, t_virtual, m_virtual):
+    h1, hl = t_virtual[0] - t[0], t[-1] - t_virtual[1]
+    return (q[0] + h1 * v0 + h1**2 * a0 / 2 + h1**2 * m_virtual[0] / 6,
+            q[-1] - hl * vf + hl**2 * af / 2 + hl**2 * m_virtual[1] / 6)
+
+
+WRONG = [
+    # (exercise, wrong answer, a phrase of the hint it must get, parts that may still pass)
+    ("ik", "wrong elbow", "other elbow branch"),
+    ("ik", _ik_arctan, "np.arctan2"),
+    ("ik", _ik_no_clip, "NaN"),
+    ("ik", _ik_never_refuses, "raise ValueError"),
+    ("move_duration", _md_ignores_acceleration, "ignores the acceleration limit"),
+    ("move_duration", _md_always_trapezoid, "triangle, not a trapezoid"),
+    ("move_duration", _md_signed, "size of the distance"),
+    ("move_duration", _md_fastest_joint, "slowest joint"),
+    ("natural_accelerations", _nat_clamped, "zero end velocities"),
+    ("natural_accelerations", _nat_not_a_knot, "not-a-knot"),
+    ("natural_accelerations", _nat_uniform, "not equally spaced"),
+    ("natural_accelerations", _nat_interior_only, "the two zero ends included"),
+    ("natural_accelerations", _nat_without_6, "factor 6"),
+    ("virtual_system", _vs_as_printed, "b_1 exactly as printed"),
+    ("virtual_system", _vs_printed_b1, "b_1 exactly as printed"),
+    ("virtual_system", _vs_rest_to_rest, "rest-to-rest"),
+    ("virtual_system", _vs_rows_overwritten, "n = 3"),
+    ("virtual_system", _vs_superdiagonal_shifted, "super-diagonal is shifted"),
+    ("virtual_positions", _vp_printed, "rest-to-rest formula printed in the paper"),
+    ("virtual_positions", _vp_end_sign, "watch the sign"),
+    ("virtual_positions", _vp_constant_acceleration, "not constant"),
+]
+
+
+@pytest.mark.parametrize("name, wrong, hint", WRONG,
+                         ids=[f"{n}-{getattr(w, '__name__', w).strip('_')}" for n, w, _ in WRONG])
+def test_plausible_wrong_answer_fails_with_its_hint(name, wrong, hint):
+    if wrong == "wrong elbow":
+        wrong = _wrong_elbow(notebook_functions(INSTRUCTOR / sheet("ik"))["ik"])
+    result = checker(name)(wrong, quiet=True, raise_on_fail=False)
+    assert not result.passed and result.points < result.max_points
+    assert hint in result.message, result.message
+    assert "expected" in result.message and "Hint:" in result.message
+
+
+def test_every_exercise_has_a_wrong_answer_that_fails():
+    assert {n for n, _, _ in WRONG} | {"verify_reference_file"} >= set(ex.EXERCISES)
+
+
+def test_rows_overwritten_fail_only_where_the_rows_merge():
+    result = ex.check_virtual_system(_vs_rows_overwritten, quiet=True, raise_on_fail=False)
+    failed = [line for line in result.message.splitlines() if line.startswith("• ")]
+    assert len(failed) == 2, result.message
+    assert failed[0].startswith("• n = 3") and failed[1].startswith("• n = 2")
+    assert result.points == 3
+
+
+# ----------------------------------------------------------------------------- the references
+@pytest.mark.parametrize("n", [2, 3, 4, 6, 9])
+def test_virtual_reference_agrees_with_the_spline_and_the_sympy_derivation(n):
+    rng = np.random.default_rng(n)
+    kw = _virtual_inputs(rng, n, rest=False)
+    A, b = virtual_system_reference(**kw)
+    spline = sl.virtual_point_spline(kw["t"], kw["q"], kw["v0"], kw["vf"], kw["a0"], kw["af"],
+                                     kw["t_virtual"])
+    np.testing.assert_allclose(np.linalg.solve(A, b), spline(spline.x[1:-1], 2),
+                               rtol=1e-9, atol=1e-9)
+    derived = numeric_system(kw["t"], kw["q"], kw["v0"], kw["vf"], kw["a0"], kw["af"],
+                             kw["t_virtual"])
+    np.testing.assert_allclose(A, derived.A, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b, derived.b, rtol=1e-12, atol=1e-12)
+
+
+def test_natural_reference_is_scipys():
+    rng = np.random.default_rng(7)
+    for n in (2, 3, 5, 9):
+        t = np.cumsum(rng.uniform(0.2, 2.0, n))
+        q = rng.normal(size=n)
+        func = notebook_functions(INSTRUCTOR / sheet("natural_accelerations"))
+        np.testing.assert_allclose(func["natural_accelerations"](t, q),
+                                   CubicSpline(t, q, bc_type="natural")(t, 2), atol=1e-9)
+
+
+def test_move_duration_reference_is_the_trapezoids_peak_speeds():
+    sol = notebook_functions(INSTRUCTOR / sheet("move_duration"))["move_duration"]
+    robot = sl.Scara()
+    q0, qf = np.zeros(4), np.array([1.5, -0.05, 0.08, 3.0])
+    T = sol(q0, qf, robot.velocity_limits, robot.acceleration_limits)
+    move = sl.trapezoidal(q0, qf, robot.velocity_limits, robot.acceleration_limits, duration=T)
+    peaks = sl.peak_values(move)
+    # The slowest joint is at a limit; none is beyond.
+    assert np.all(peaks["velocity"] <= robot.velocity_limits * (1 + 1e-9))
+    assert np.all(peaks["acceleration"] <= robot.acceleration_limits * (1 + 1e-9))
+    assert np.isclose(np.max(np.maximum(peaks["velocity"] / robot.velocity_limits,
+                                        peaks["acceleration"] / robot.acceleration_limits)), 1.0)
+    with pytest.raises(ValueError):
+        sl.trapezoidal(q0, qf, robot.velocity_limits, robot.acceleration_limits, duration=0.99 * T)
+
+
+# ----------------------------------------------------------------------------- release
+def test_committed_student_versions_are_what_release_writes(tmp_path):
+    written = rel.release(tmp_path, INSTRUCTOR, log=lambda _line: None)
+    assert sorted(p.name for p in written) == sorted(p.name for p in STUDENT.glob("*.ipynb"))
+    assert sorted(p.name for p in written) == sorted(p.name for p in INSTRUCTOR.glob("*.ipynb"))
+    for path in written:
+        fresh = json.loads(path.read_text(encoding="utf-8"))
+        committed = json.loads((STUDENT / path.name).read_text(encoding="utf-8"))
+        assert fresh == committed, (f"notebooks/exercises/{path.name} is out of step with "
+                                    f"instructor/{path.name}: run `python -m scara_lab.exercises "
+                                    f"release --out notebooks/exercises`")
+
+
+@pytest.mark.parametrize("path", sorted(STUDENT.glob("*.ipynb")), ids=lambda p: p.name)
+def test_student_versions_hold_no_solution(path):
+    student = nbformat.read(path, as_version=4)
+    instructor = nbformat.read(INSTRUCTOR / path.name, as_version=4)
+    assert student.metadata["scara_lab"]["exercises"] == rel.sheet_exercises(instructor)
+    solution_lines = set()
+    for cell in instructor.cells:
+        inside = False
+        for line in cell.source.splitlines():
+            if line.strip() == rel.BEGIN:
+                inside = True
+            elif line.strip() == rel.END:
+                inside = False
+            elif inside and len(line.strip()) > 12:
+                solution_lines.add(line.strip())
+    assert solution_lines
+    stubs = 0
+    for cell in student.cells:
+        assert rel.BEGIN not in cell.source and rel.END not in cell.source
+        for line in cell.source.splitlines():
+            assert line.strip() not in solution_lines, line
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None
+            ast.parse(cell.source)
+            stubs += "raise NotImplementedError" in cell.source
+            calls = re.findall(r"\bcheck_\w+\(", cell.source)
+            if calls:   # check cells may raise in a student version: Run All goes on past them
+                assert "raises-exception" in cell.metadata.get("tags", [])
+    assert stubs == len(student.metadata["scara_lab"]["exercises"])
+
+
+def test_instructor_check_cells_must_pass():
+    for path in INSTRUCTOR.glob("*.ipynb"):
+        for cell in nbformat.read(path, as_version=4).cells:
+            assert "raises-exception" not in cell.metadata.get("tags", []), path.name
+
+
+def _nb(*sources: str) -> nbformat.NotebookNode:
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell(s) for s in sources]
+    return nb
+
+
+def test_student_version_keeps_the_signature_and_indentation():
+    nb = _nb("class Holder:\n    def f(self, x):\n        '''doc'''\n        ### BEGIN SOLUTION\n"
+             "        return 2 * x\n        ### END SOLUTION\n",
+             "def ik(x, y, l1, l2, elbow='right'):\n    ### BEGIN SOLUTION\n    return 0, 0\n"
+             "    ### END SOLUTION\n",
+             "check_ik(ik)")
+    out = rel.student_version(nb, "t.ipynb")
+    assert out.cells[0].source == ("class Holder:\n    def f(self, x):\n        '''doc'''\n"
+                                   "        # YOUR CODE HERE\n"
+                                   '        raise NotImplementedError("write your code here")')
+    assert "raises-exception" in out.cells[2].metadata["tags"]
+    assert "tags" not in out.cells[1].metadata
+    assert out.metadata["scara_lab"]["exercises"] == ["ik"]
+    # The instructor's notebook is left alone.
+    assert "return 2 * x" in nb.cells[0].source
+
+
+@pytest.mark.parametrize("source, message", [
+    ("def f():\n    ### BEGIN SOLUTION\n    return 1\n", "never closed"),
+    ("def f():\n    ### END SOLUTION\n", "without a"),
+    ("def f():\n    ### BEGIN SOLUTION\n    ### BEGIN SOLUTION\n    ### END SOLUTION\n",
+     "inside the solution block"),
+    ("### BEGIN SOLUTION\ndef f():\n    return 1\n### END SOLUTION\nf()\n", None),
+    ("if True:\n### BEGIN SOLUTION\n    x = 1\n### END SOLUTION\n", "not valid Python"),
+])
+def test_release_refuses_broken_markers(source, message):
+    nb = _nb(source)
+    if message is None:                 # the def inside the markers: the check has no function
+        nb.cells.append(nbformat.v4.new_code_cell("check_ik(f)"))
+        with pytest.raises(rel.ReleaseError, match="no solution cell defines ik"):
+            rel.student_version(nb, "x.ipynb")
+        return
+    with pytest.raises(rel.ReleaseError, match=message) as info:
+        rel.student_version(nb, "x.ipynb")
+    assert "x.ipynb: cell 1" in str(info.value)
+
+
+def test_release_refuses_unknown_checks_and_empty_sheets(tmp_path):
+    nb = _nb("def f():\n    ### BEGIN SOLUTION\n    pass\n    ### END SOLUTION\n", "check_nope(f)")
+    with pytest.raises(rel.ReleaseError, match="unknown checkers check_nope"):
+        rel.student_version(nb, "x.ipynb")
+    with pytest.raises(rel.ReleaseError, match="nothing to release"):
+        rel.student_version(_nb("x = 1"), "x.ipynb")
+    with pytest.raises(rel.ReleaseError, match="overwrite the solutions"):
+        rel.release(INSTRUCTOR, INSTRUCTOR, log=lambda _line: None)
+    with pytest.raises(rel.ReleaseError, match="no .ipynb"):
+        rel.release(tmp_path / "out", tmp_path, log=lambda _line: None)
+
+
+def test_command_line_release(tmp_path, capsys):
+    assert main(["release", "--out", str(tmp_path / "student")]) == 0
+    out = capsys.readouterr().out
+    assert out.count("wrote ") == len(list(INSTRUCTOR.glob("*.ipynb")))
+    assert main(["release", "--out", str(tmp_path), "--source", str(tmp_path / "none")]) == 2
+    assert "not a folder" in capsys.readouterr().err

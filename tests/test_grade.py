@@ -1,0 +1,248 @@
+"""The grader on a small folder of submissions, good and broken, each in its own kernel.
+
+One folder is graded once (several notebooks at a time) and the tests read
+its results: the instructor versions score full marks, the student versions
+zero with the checkers' messages, and the broken ones (a cell that raises,
+one that never ends, a function that loops forever, a missing function, a
+kernel that dies, a kernel that ignores interrupts, files that are not
+notebooks) score zero on what they broke while everything else is still
+graded.  The limits are short so the folder takes seconds; pytest-timeout
+guards that grading always finishes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from scara_lab.exercises import EXERCISES, NOTEBOOKS
+from scara_lab.exercises.__main__ import main
+from scara_lab.exercises.grade import COLUMNS, grade, grade_notebook
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTRUCTOR = ROOT / "instructor"
+STUDENT = ROOT / "notebooks" / "exercises"
+SHEET1, SHEET2 = "ex01_kinematics_and_timing", "ex02_splines_by_hand"
+CELL_TIMEOUT = 3
+
+
+def _instructor(stem: str) -> nbformat.NotebookNode:
+    return nbformat.read(INSTRUCTOR / f"{stem}.ipynb", as_version=4)
+
+
+def _cell(nb, start: str) -> int:
+    return next(i for i, c in enumerate(nb.cells) if c.source.startswith(start))
+
+
+def _write(nb, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, path)
+
+
+def _drop_uses_of(nb, name: str) -> None:
+    """Remove the cells that call ``name`` (the try-it and check cells)."""
+    nb.cells = [c for c in nb.cells if c.cell_type != "code" or f"def {name}(" in c.source
+                or f"{name}(" not in c.source]
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("submissions")
+    # The instructor versions (one in a student's subfolder) and the student versions.
+    _write(_instructor(SHEET1), folder / "alice" / f"{SHEET1}.ipynb")
+    _write(_instructor(SHEET2), folder / f"instructor_{SHEET2}.ipynb")
+    for stem in (SHEET1, SHEET2):
+        _write(nbformat.read(STUDENT / f"{stem}.ipynb", as_version=4),
+               folder / f"student_{stem}.ipynb")
+
+    # A cell that raises before it defines ik: ik scores zero, move_duration is still graded.
+    nb = _instructor(SHEET1)
+    nb.cells[_cell(nb, "def ik(")].source = "1 / 0\n" + nb.cells[_cell(nb, "def ik(")].source
+    _write(nb, folder / "raises.ipynb")
+
+    # A cell that never ends: it is interrupted, and the rest of the notebook runs.
+    nb = _instructor(SHEET1)
+    nb.cells[_cell(nb, "for elbow in")].source = "while True:\n    pass"
+    _write(nb, folder / "never_ends.ipynb")
+
+    # A function that loops forever: its check is interrupted, the other exercise is graded.
+    nb = _instructor(SHEET1)
+    nb.cells[_cell(nb, "def move_duration(")].source = (
+        "def move_duration(q0, qf, vmax, amax):\n    while True:\n        pass")
+    _drop_uses_of(nb, "move_duration")
+    _write(nb, folder / "loops.ipynb")
+
+    # A missing function (its cell deleted).
+    nb = _instructor(SHEET2)
+    del nb.cells[_cell(nb, "def natural_accelerations(")]
+    _write(nb, folder / "missing.ipynb")
+
+    # A kernel that dies half-way, and one that ignores interrupts.
+    nb = _instructor(SHEET1)
+    nb.cells.insert(_cell(nb, "def move_duration("), nbformat.v4.new_code_cell(
+        "import os\nos._exit(1)"))
+    _write(nb, folder / "crashes.ipynb")
+    nb = _instructor(SHEET1)
+    nb.cells.insert(_cell(nb, "def move_duration("), nbformat.v4.new_code_cell(
+        "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\nwhile True:\n    pass"))
+    _write(nb, folder / "deaf.ipynb")
+
+    # Files that are not notebooks, a checkpoint and a note that are not graded.
+    (folder / "not_json.ipynb").write_text("this is not a notebook\n", encoding="utf-8")
+    (folder / f"bob_{SHEET2}.ipynb").write_text(json.dumps({"cells": 5}), encoding="utf-8")
+    (folder / ".ipynb_checkpoints").mkdir()
+    (folder / ".ipynb_checkpoints" / "old.ipynb").write_text("{}", encoding="utf-8")
+    (folder / "notes.txt").write_text("not graded", encoding="utf-8")
+
+    lines: list[str] = []
+    out = folder / "grades.csv"
+    grades = grade(folder, out, timeout=60, cell_timeout=CELL_TIMEOUT, jobs=4, log=lines.append)
+    return {g.notebook: g for g in grades}, out, lines
+
+
+def rows_of(graded, notebook):
+    grades, _, _ = graded
+    return {r["exercise"]: r for r in grades[notebook].rows}
+
+
+def full_marks(rows, name):
+    return rows[name]["points"] == rows[name]["max_points"] == EXERCISES[name].max_points
+
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def test_every_file_is_graded_once_and_the_others_are_skipped(graded):
+    grades, _, _ = graded
+    assert sorted(grades) == sorted([
+        f"alice/{SHEET1}.ipynb", f"instructor_{SHEET2}.ipynb", f"student_{SHEET1}.ipynb",
+        f"student_{SHEET2}.ipynb", "raises.ipynb", "never_ends.ipynb", "loops.ipynb",
+        "missing.ipynb", "crashes.ipynb", "deaf.ipynb", "not_json.ipynb",
+        f"bob_{SHEET2}.ipynb"])
+
+
+def test_instructor_versions_score_full_marks(graded):
+    for notebook, stem in ((f"alice/{SHEET1}.ipynb", SHEET1),
+                           (f"instructor_{SHEET2}.ipynb", SHEET2)):
+        rows = rows_of(graded, notebook)
+        assert tuple(rows) == NOTEBOOKS[stem]
+        for name in rows:
+            assert full_marks(rows, name), rows[name]["message"]
+            assert "passed" in rows[name]["message"]
+        assert graded[0][notebook].status == "ok"
+
+
+def test_student_versions_score_zero_with_helpful_messages(graded):
+    for stem in (SHEET1, SHEET2):
+        rows = rows_of(graded, f"student_{stem}.ipynb")
+        assert tuple(rows) == NOTEBOOKS[stem]
+        for name, row in rows.items():
+            assert row["points"] == 0 and row["max_points"] == EXERCISES[name].max_points
+            assert "not written yet" in row["message"]
+            assert "while running the notebook" not in row["message"]   # stubs raise by design
+
+
+def test_a_cell_that_raises_costs_only_what_it_broke(graded):
+    rows = rows_of(graded, "raises.ipynb")
+    assert rows["ik"]["points"] == 0
+    assert "defines no function `ik`" in rows["ik"]["message"]
+    assert "ZeroDivisionError" in rows["ik"]["message"]
+    assert full_marks(rows, "move_duration")
+
+
+def test_a_cell_that_never_ends_is_interrupted_and_grading_goes_on(graded):
+    g = graded[0]["never_ends.ipynb"]
+    assert g.status == "cell stopped"
+    assert any(f"stopped after {CELL_TIMEOUT} s" in n for n in g.notes)
+    rows = rows_of(graded, "never_ends.ipynb")
+    assert full_marks(rows, "ik") and full_marks(rows, "move_duration")
+
+
+def test_a_function_that_loops_forever_scores_zero_on_its_exercise(graded):
+    rows = rows_of(graded, "loops.ipynb")
+    assert rows["move_duration"]["points"] == 0
+    assert "did not finish" in rows["move_duration"]["message"]
+    assert full_marks(rows, "ik")
+
+
+def test_a_missing_function_scores_zero_on_its_exercise(graded):
+    rows = rows_of(graded, "missing.ipynb")
+    assert rows["natural_accelerations"]["points"] == 0
+    assert "defines no function `natural_accelerations`" in \
+        rows["natural_accelerations"]["message"]
+    assert full_marks(rows, "virtual_positions") and full_marks(rows, "virtual_system")
+
+
+def test_a_dead_or_deaf_kernel_scores_zero_and_grading_goes_on(graded):
+    crashed = graded[0]["crashes.ipynb"]
+    assert crashed.status == "kernel died"
+    assert all(r["points"] == 0 and "kernel died" in r["message"] for r in crashed.rows)
+    deaf = graded[0]["deaf.ipynb"]
+    assert deaf.status == "kernel stopped answering"
+    assert all(r["points"] == 0 for r in deaf.rows)
+    assert "did not respond to an interrupt" in deaf.rows[0]["message"]
+
+
+def test_files_that_are_not_notebooks_score_zero(graded):
+    rows = rows_of(graded, "not_json.ipynb")
+    assert tuple(rows) == tuple(EXERCISES)          # no sheet in its name: every exercise
+    assert all(r["points"] == 0 and r["message"].startswith("not a notebook") for r in
+               rows.values())
+    rows = rows_of(graded, f"bob_{SHEET2}.ipynb")
+    assert tuple(rows) == NOTEBOOKS[SHEET2]          # the sheet named in the file name
+    assert graded[0][f"bob_{SHEET2}.ipynb"].status == "not a notebook"
+
+
+def test_the_csv_has_one_row_per_notebook_and_exercise(graded):
+    grades, out, _ = graded
+    with open(out, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == COLUMNS == ("notebook", "exercise", "points",
+                                                       "max_points", "message")
+        rows = list(reader)
+    keys = [(r["notebook"], r["exercise"]) for r in rows]
+    assert len(keys) == len(set(keys)) == sum(len(g.rows) for g in grades.values())
+    for r in rows:
+        assert 0 <= int(r["points"]) <= int(r["max_points"]) == EXERCISES[r["exercise"]].max_points
+        assert r["message"]
+
+
+def test_progress_line_per_notebook_and_a_summary(graded):
+    grades, out, lines = graded
+    progress = [line for line in lines if line.startswith("[")]
+    assert len(progress) == len(grades)
+    for g in grades.values():
+        line = next(p for p in progress if f"] {g.notebook}:" in p)
+        assert f"{g.points}/{g.max_points} points in " in line and " s" in line
+    assert any(line.startswith(f"graded {len(grades)} notebooks in ") for line in lines)
+    assert any("kernel died: crashes.ipynb" in line for line in lines)
+    assert lines[-1] == f"wrote {out} ({sum(len(g.rows) for g in grades.values())} rows)"
+
+
+def test_the_notebooks_time_limit_covers_its_cells_and_checks(tmp_path):
+    nb = _instructor(SHEET1)
+    spin = "while True:\n    pass"
+    for start in ("for elbow in", "q0 = np.array"):
+        nb.cells[_cell(nb, start)].source = spin
+    path = tmp_path / "slow.ipynb"
+    _write(nb, path)
+    g = grade_notebook(path, tmp_path, timeout=3, cell_timeout=2)
+    assert g.status == "time limit"
+    assert {r["exercise"]: r["points"] for r in g.rows}["move_duration"] == 0
+    assert any("time limit of 3 s" in r["message"] for r in g.rows)
+
+
+def test_command_line_grade(tmp_path, capsys):
+    (tmp_path / "subs").mkdir()
+    (tmp_path / "subs" / f"x_{SHEET1}.ipynb").write_text("nope", encoding="utf-8")
+    out = tmp_path / "g.csv"
+    assert main(["grade", str(tmp_path / "subs"), "--out", str(out), "--timeout", "10"]) == 0
+    text = capsys.readouterr().out
+    assert "[1/1]" in text and "not a notebook" in text and f"wrote {out}" in text
+    assert out.read_text(encoding="utf-8").startswith("notebook,exercise,points,max_points,message")
+    assert main(["grade", str(tmp_path / "missing")]) == 2
+    assert main(["grade", str(tmp_path / "subs"), "--timeout", "0"]) == 2
