@@ -50,9 +50,8 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in [
     Exercise("ik", "inverse kinematics of the SCARA's arm, both elbows", _SHEET_1, 7),
     Exercise("move_duration", "duration of a synchronised trapezoidal move", _SHEET_1, 6),
     Exercise("natural_accelerations", "the natural spline's tridiagonal system", _SHEET_2, 4),
-    Exercise("virtual_system", "the virtual-point system A x = b, n = 2, 3 included", _SHEET_2, 5),
     Exercise("virtual_positions", "virtual positions for non-zero end velocities", _SHEET_2, 4),
-
+    Exercise("virtual_system", "the virtual-point system A x = b, n = 2, 3 included", _SHEET_2, 5),
 ]}
 
 NOTEBOOKS: dict[str, tuple[str, ...]] = {}
