@@ -108,6 +108,13 @@ def _fit_ylim(ax: Axes, values: Sequence[np.ndarray], limits: tuple[float, float
     ax.set_ylim(*_span(lo, hi))
 
 
+def _show_limits_in_view(ax: Axes, lines: Sequence[Any]) -> None:
+    """Hide the limit lines outside the y-range (an invisible artist costs nothing to draw)."""
+    lo, hi = ax.get_ylim()
+    for line in lines:
+        line.set_visible(bool(lo <= line.get_ydata()[0] <= hi))
+
+
 def _new_figure(fig: Figure | None, figsize: tuple[float, float]) -> Figure:
     if fig is not None:
         fig.clear()
@@ -312,12 +319,13 @@ class ProfilesPlot:
         self.limits[2] = np.stack([-self.robot.acceleration_limits,
                                    self.robot.acceleration_limits], -1)
         self.curves = np.empty((3, 4), dtype=object)
+        self.limit_lines: list[list[list[Any]]] = [[[] for _ in range(4)] for _ in range(3)]
         self.knots = []
         for d in range(3):
             for j in range(4):
                 ax = self.axes[d, j]
-                for lim in self.limits[d, j]:
-                    ax.axhline(lim, **_LIMIT_STYLE)
+                self.limit_lines[d][j] = [ax.axhline(lim, **_LIMIT_STYLE)
+                                          for lim in self.limits[d, j]]
                 if d:
                     ax.axhline(0.0, color="0.7", lw=0.6)
                 self.curves[d, j] = ax.plot([], [], color=color, lw=1.5)[0]
@@ -372,6 +380,7 @@ class ProfilesPlot:
                 if d == 0 and q_points is not None:
                     extra.append(np.asarray(q_points)[:, j])
                 _fit_ylim(ax, extra, tuple(self.limits[d, j]))
+                _show_limits_in_view(ax, self.limit_lines[d][j])
         if t_points is not None and q_points is not None:
             for j in range(4):
                 self.knots[j].set_data(t_points, np.asarray(q_points)[:, j])
@@ -484,7 +493,7 @@ class ComparisonPlot:
                     ax.axhline(0.0, color="0.7", lw=0.6)
                 self.curves[method].append(ax.plot([], [], color=color, lw=1.6)[0])
                 ax.tick_params(labelsize="small")
-                _few_ticks(ax, 5, 4)
+                _few_ticks(ax, 5, 3)
                 _fixed_labels(ax, x=(0.5, -0.2), y=(-0.11, 0.5))
                 if d < 2:
                     ax.tick_params(labelbottom=False)
@@ -534,6 +543,7 @@ class ComparisonPlot:
             if d == 0:
                 values += [q_pts, result.virtual_positions]
             _fit_ylim(self.axes[d, 0], values, self.limits[d])
+            _show_limits_in_view(self.axes[d, 0], self.limit_lines[d])
 
 
 def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,

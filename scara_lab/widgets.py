@@ -43,7 +43,8 @@ Every widget carries a class that starts with ``scara-``.
 ==================================  ==========================================
 
 Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``,
-``scara-compare-readouts``, ``scara-readout-label``, ``scara-compare-heading``.
+``scara-compare-readouts`` (the readout grid), ``scara-compare-readout-box``,
+``scara-compare-summary``, ``scara-readout-label``, ``scara-compare-heading``.
 
 :class:`TeachInApp` (notebook 06):
 
@@ -71,6 +72,12 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
 ``scara-teach-status``              HTML: last action or why it was refused
                                     (plus ``scara-status-error`` on refusal)
 ==================================  ==========================================
+
+Boxes: ``scara-teach-top``, ``scara-teach-main`` (figure, summary and status),
+``scara-teach-summary``, ``scara-teach-controls``, ``scara-teach-buttons``,
+``scara-teach-point``, ``scara-teach-readouts``; ipympl's toolbars (hidden) carry
+``scara-compare-figure-toolbar`` / ``scara-teach-figure-toolbar`` /
+``scara-teach-profiles-toolbar``.
 
 Mouse (teach-in): left click on empty space in the xy plane adds a point at
 the end of the path; in the z panel (time across, height up) it inserts one
@@ -313,7 +320,7 @@ class ComparisonApp(_App):
                 self.readouts[(method, key)] = h
                 cells.append(h)
         grid = _css(w.GridBox(cells, layout=w.Layout(
-            grid_template_columns="13em 14em 14em", grid_gap="0 0.5em")),
+            grid_template_columns="15em 14em 14em", grid_gap="0 0.5em")),
             "scara-compare-readouts")
         self.revision = _css(w.HTML(""), "scara-compare-revision")
         self.status = _css(w.HTML(""), "scara-compare-status")
@@ -322,19 +329,22 @@ class ComparisonApp(_App):
             head = _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
             return _css(w.VBox([head] + items), "scara-compare-group")
 
-        controls = _css(w.VBox([
-            self.joint_dropdown,
+        # Figure, then the readouts (what a slider changes), then three columns of sliders
+        # (they wrap below each other in a narrow notebook).
+        sliders = _css(w.HBox([
             group("times of the points [s]", self.time_sliders),
-            group("positions of the points", self.position_sliders),
-        ]), "scara-compare-controls")
-        controls2 = _css(w.VBox([
-            group("virtual points (fraction of interval)", list(self.fraction_sliders.values())),
-            group("imposed end conditions (virtual)", list(self.end_sliders.values())),
-            grid, self.revision, self.status,
-        ]), "scara-compare-controls")
+            group("positions of the points", [self.joint_dropdown] + self.position_sliders),
+            group("virtual points (fraction of interval)", list(self.fraction_sliders.values())
+                  + [_css(w.HTML("<b>imposed end conditions (virtual)</b>"),
+                          "scara-compare-heading")]
+                  + list(self.end_sliders.values())),
+        ], layout=w.Layout(flex_flow="row wrap")), "scara-compare-controls")
         self.widget = _css(w.VBox([
             self.figure_view,
-            _css(w.HBox([controls, controls2]), "scara-compare-controls"),
+            _css(w.VBox([grid, _css(w.HBox([self.revision, self.status],
+                                           layout=w.Layout(grid_gap="0 2em")),
+                                    "scara-compare-summary")]), "scara-compare-readout-box"),
+            sliders,
         ]), "scara-compare-app")
         self._refresh(self.model.result, draw=False)
 
@@ -516,12 +526,12 @@ class TeachInApp(_App):
 
         self.mode = _css(w.ToggleButtons(options=[("add / move", "add"), ("delete", "delete")],
                                          value="add", description="click",
-                                         style={"button_width": "6.5em"}), "scara-teach-mode")
+                                         style={"button_width": "7.5em"}), "scara-teach-mode")
         self.method = _css(w.ToggleButtons(options=["natural", "virtual"],
                                            value=self.model.method, description="spline",
-                                           style={"button_width": "6.5em"}), "scara-teach-method")
+                                           style={"button_width": "7.5em"}), "scara-teach-method")
         self.elbow = _css(w.ToggleButtons(options=["right", "left"], value=self.model.elbow,
-                                          description="elbow", style={"button_width": "6.5em"}),
+                                          description="elbow", style={"button_width": "7.5em"}),
                           "scara-teach-elbow")
         self.selected = _css(w.Dropdown(options=[("—", -1)], value=-1, description="point",
                                         layout=w.Layout(width="11em")), "scara-teach-selected")
@@ -539,8 +549,10 @@ class TeachInApp(_App):
                                              readout_format=".2f"), "scara-teach-phi")
         self.delete_button = _css(w.Button(description="delete selected", icon="trash"),
                                   "scara-teach-delete")
-        self.fit_button = _css(w.Button(description="fit times to limits"), "scara-teach-fit")
-        self.reset_button = _css(w.Button(description="reset"), "scara-teach-reset")
+        self.fit_button = _css(w.Button(description="fit times to limits",
+                                        layout=w.Layout(width="12em")), "scara-teach-fit")
+        self.reset_button = _css(w.Button(description="reset", layout=w.Layout(width="6em")),
+                                 "scara-teach-reset")
         self.npoints = _css(w.HTML(""), "scara-teach-npoints")
         self.duration = _css(w.HTML(""), "scara-teach-duration")
         self.revision = _css(w.HTML(""), "scara-teach-revision")
@@ -561,18 +573,19 @@ class TeachInApp(_App):
         point_box = _css(w.VBox([self.selected, self.x_text, self.y_text, self.time_text,
                                  self.z_slider, self.phi_slider, self.delete_button]),
                          "scara-teach-point")
-        readouts = _css(w.VBox([_css(w.HBox([self.npoints, self.duration, self.revision],
-                                            layout=w.Layout(grid_gap="0 2em")),
-                                     "scara-teach-summary"),
-                                self.peaks, self.violations, self.status]),
-                        "scara-teach-readouts")
+        summary = _css(w.HBox([self.npoints, self.duration, self.revision],
+                              layout=w.Layout(grid_gap="0 2em")), "scara-teach-summary")
         side = _css(w.VBox([self.mode, self.method, self.elbow,
                             _css(w.HBox([self.fit_button, self.reset_button]),
-                                 "scara-teach-buttons"), point_box]),
+                                 "scara-teach-buttons"), point_box],
+                           layout=w.Layout(min_width="24em")),
                     "scara-teach-controls")
+        # The figure with what a click changes right under it; the controls beside it,
+        # or below when the notebook is narrow (wrap).
+        left = _css(w.VBox([self.figure_view, summary, self.status]), "scara-teach-main")
         self.widget = _css(w.VBox([
-            _css(w.HBox([self.figure_view, side]), "scara-teach-top"),
-            readouts,
+            _css(w.HBox([left, side], layout=w.Layout(flex_flow="row wrap")), "scara-teach-top"),
+            _css(w.VBox([self.peaks, self.violations]), "scara-teach-readouts"),
             self.profiles_view,
         ]), "scara-teach-app")
         self._set_status("click in the workspace to add a point; drag a point to move it")
