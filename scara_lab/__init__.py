@@ -10,10 +10,12 @@ The core (everything but :mod:`scara_lab.plots` and :mod:`scara_lab.widgets`)
 needs only numpy, scipy, sympy and tftpy.
 """
 
+from .compare import ComparisonModel
 from .path import PathPoints, example_path, joint_path
 from .point_to_point import minimum_time, trapezoidal
 from .robot import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
+from .teach import TeachInModel
 from .timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
 
 __version__ = "0.1.0"
@@ -38,4 +40,6 @@ __all__ = [
     "time_scaled",
     "peak_values",
     "LimitViolation",
+    "ComparisonModel",
+    "TeachInModel",
 ]
