@@ -300,6 +300,8 @@ class ProfilesPlot:
     Attributes
     ----------
     curves : ndarray of Line2D, shape (3, 4)
+    limit_lines : list (3) of list (4) of [Line2D, Line2D]
+        The dashed limits of each axes (hidden while out of its y-range).
     knots : list of Line2D
         The path points on the position row.
     path : Line2D or None
@@ -467,6 +469,8 @@ class ComparisonPlot:
         The two virtual points (virtual column, position row).
     ends : dict of str to Line2D
         The end velocities, on the velocity row.
+    limit_lines : list (3) of list of Line2D
+        Per row, the dashed limits of the chosen joint (hidden while out of view).
     """
 
     def __init__(self, axes: np.ndarray, robot: Scara | None = None) -> None:

@@ -91,6 +91,7 @@ from __future__ import annotations
 
 import html
 import re
+import time
 from functools import partial
 from types import SimpleNamespace
 from typing import Any, Callable
@@ -504,6 +505,8 @@ class TeachInApp(_App):
 
     #: Hit radius as a fraction of the axes' span.
     hit_fraction = 0.035
+    #: During a drag, Figure 3 is redrawn at most this often (s); Figure 2 on every move.
+    drag_profiles_interval = 0.25
 
     def __init__(self, model: TeachInModel | None = None, points: PathPoints | None = None,
                  robot: Scara | None = None, method: str = "virtual",
@@ -513,6 +516,7 @@ class TeachInApp(_App):
         self.robot = self.model.robot
         self._figures, self._static, self._syncing = [], [], False
         self._drag: tuple[str, int] | None = None
+        self._profiles_drawn, self._profiles_stale, self._profiles_revision = -np.inf, False, 0
         self.figure, self.figure_view = self._make_figure((9.0, 4.6), "scara-teach-figure")
         self.workspace = WorkspacePlot(*_workspace_axes(self.figure), self.robot, self.model.elbow)
         self.profiles_figure, self.profiles_view = self._make_figure((10.5, 5.4),
@@ -742,9 +746,12 @@ class TeachInApp(_App):
         if self._panel(event) != panel or event.xdata is None or event.ydata is None:
             return
         x, y = float(event.xdata), float(event.ydata)
+        # Figure 2 follows every move; Figure 3 (twelve axes, the slow one to draw) at most
+        # every `drag_profiles_interval` s, and once more on release.
+        profiles = time.perf_counter() - self._profiles_drawn >= self.drag_profiles_interval
         if panel == "xy":
             self._apply(lambda: self.model.move_point(i, x, y),
-                        f"point {i}: x = {x:.3f} m, y = {y:.3f} m")
+                        lambda: f"point {i}: x = {x:.3f} m, y = {y:.3f} m", profiles)
         else:
             def move() -> None:
                 try:
@@ -754,11 +761,14 @@ class TeachInApp(_App):
                 except ValueError:
                     # The time would overtake a neighbour: keep the time, move the height.
                     self.model.set_z(i, y)
-            self._apply(move, f"point {i}: t = {self.model.t[i]:.3f} s, z = {y:.3f} m")
+            self._apply(move, lambda: f"point {i}: t = {self.model.t[i]:.3f} s, z = {y:.3f} m",
+                        profiles)
 
     def on_release(self, event: Any) -> None:
-        """Mouse release: end a drag."""
+        """Mouse release: end a drag (and bring Figure 3 up to date)."""
         self._drag = None
+        if self._profiles_stale:
+            self._refresh()
 
     # ------------------------------------------------------------------ internals
     def _event(self, panel: str, x: float, y: float, button: int) -> SimpleNamespace:
@@ -789,11 +799,12 @@ class TeachInApp(_App):
             self._set_status(f"refused: {exc}", error=True)
             return None
 
-    def _apply(self, action: Callable[[], Any], message: str) -> bool:
+    def _apply(self, action: Callable[[], Any], message: str | Callable[[], str],
+               profiles: bool = True) -> bool:
         ok = self._try(lambda: (action(), True)[1])
         if ok:
-            self._set_status(message)
-            self._refresh()
+            self._set_status(message if isinstance(message, str) else message())
+            self._refresh(redraw_profiles=profiles)
         return bool(ok)
 
     def _on_method(self, change: dict) -> None:
@@ -872,6 +883,12 @@ class TeachInApp(_App):
         self.workspace.update(r.t, r.poses, self.model.selected, ts, r.cartesian, color=color)
         if redraw_profiles:
             self.profiles.update(ts, qs, qds, qdds, r.t, r.q, color=color)
+            self._profiles_drawn = time.perf_counter()
+            self._profiles_stale = False
+        elif r.revision != self._profiles_revision:
+            self._profiles_stale = True
+        if redraw_profiles:
+            self._profiles_revision = r.revision
         self._sync_point_widgets()
         _set_html(self.npoints, f"<b>{r.n_points}</b> points")
         _set_html(self.duration, f"duration <b>{r.duration:.3f}</b> s")

@@ -237,6 +237,24 @@ def test_teach_drag_moves_a_point_and_refuses_unreachable_steps(teach):
     assert np.allclose(teach.model.poses[3, :2], (0.25, 0.25))
 
 
+def test_teach_drag_redraws_the_profiles_at_most_every_interval_and_on_release(teach):
+    teach.drag_profiles_interval = 1e9          # Figure 3 never redrawn during this drag
+    x0, y0 = teach.model.poses[5, :2]
+    teach.on_press(press(teach, x0, y0))
+    teach.on_motion(press(teach, -0.12, 0.44))
+    first = teach.profiles.curves[0, 0].get_data()[1].copy()
+    teach.draws.clear()
+    for k in range(1, 5):
+        teach.on_motion(press(teach, -0.12 - 0.02 * k, 0.44))
+    assert teach.profiles_figure not in teach.draws and teach.figure in teach.draws
+    assert np.array_equal(teach.profiles.curves[0, 0].get_data()[1], first)   # not yet
+    assert np.allclose(teach.workspace.points_xy.get_data()[0][5], -0.2)      # Figure 2 live
+    teach.on_release(press(teach, -0.2, 0.44))
+    assert teach.profiles_figure in teach.draws
+    q = teach.result.samples[1][:, 0]
+    assert np.allclose(teach.profiles.curves[0, 0].get_data()[1], q)
+
+
 def test_teach_z_panel_insert_and_drag(teach):
     expected = teach.robot.fk(teach.result.trajectory(1.5))
     teach.click(1.5, 0.06, panel="z")
