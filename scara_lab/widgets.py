@@ -262,7 +262,8 @@ class ComparisonApp(_App):
 
         m = self.model
         n = m.n_points
-        t_max = float(2.0 * m.t[-1]) if m.t[-1] > 0 else float(m.t[-1] - m.t[0]) * 2 + 1
+        # Times may move anywhere from 0 to twice the path's duration.
+        t_min, t_max = min(0.0, float(m.t[0])), float(m.t[0] + 2.0 * (m.t[-1] - m.t[0]))
         slider = partial(w.FloatSlider, continuous_update=False, readout_format=".3f",
                          style={"description_width": "3.2em"},
                          layout=w.Layout(width="19em"))
@@ -270,7 +271,7 @@ class ComparisonApp(_App):
                                               description="joint", layout=w.Layout(width="16em")),
                                    "scara-compare-joint")
         self.time_sliders = [
-            _css(slider(value=float(m.t[i]), min=min(0.0, float(m.t[0])), max=t_max, step=0.01,
+            _css(slider(value=float(m.t[i]), min=t_min, max=t_max, step=0.01,
                         description=f"t[{i}]"),
                  "scara-compare-slider", f"scara-compare-slider-t{i}")
             for i in range(n)

@@ -23,7 +23,7 @@ import scara_lab as sl  # noqa: E402
 from scara_lab.widgets import ComparisonApp, TeachInApp  # noqa: E402
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def compare():
     app = ComparisonApp()
     yield app
@@ -98,7 +98,6 @@ def test_compare_slider_recomputes_and_updates_artists(compare):
     assert np.allclose(line.get_data()[1], r.curves["natural"][1])
     assert compare.readout_text("natural", "peak-v") != before
     assert compare.revision.value == f"update #{r.revision}"
-    compare.set_position(3, float(sl.example_path().t[3] * 0 + 0.13762432))
 
 
 def test_compare_refused_time_springs_back(compare):
@@ -111,17 +110,14 @@ def test_compare_refused_time_springs_back(compare):
     compare.set_time(2, 1.1)
     assert compare.model.t[2] == 1.1 and compare.status_text == ""
     assert "scara-status-error" not in compare.status._dom_classes
-    compare.set_time(2, 1.2)
 
 
 def test_compare_end_conditions_and_fractions(compare):
     compare.set_end_conditions(vf=0.5, a0=-2.0)
     assert compare.readout_text("virtual", "vf") == "+0.5000 rad/s"
     assert compare.readout_text("virtual", "a0") == "-2.0000 rad/s²"
-    compare.set_end_conditions(vf=0.0, a0=0.0)
     compare.set_virtual_fractions(fa=0.3)
     assert compare.result.virtual_times[0] == pytest.approx(0.18)
-    compare.set_virtual_fractions(fa=0.5)
     with pytest.raises(ValueError, match="unknown end condition"):
         compare.set_end_conditions(v1=0.0)
 
@@ -136,7 +132,6 @@ def test_compare_joint_switch_resets_slider_ranges_in_one_recompute(compare):
     assert compare.end_sliders["v0"].max == compare.robot.velocity_limits[2]
     assert compare.end_sliders["af"].min == -compare.robot.acceleration_limits[2]
     assert compare.readout_text("virtual", "vf").endswith("m/s")
-    compare.set_joint(0)
 
 
 def test_compare_limit_violation_readout(compare):
