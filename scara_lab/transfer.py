@@ -264,7 +264,8 @@ def parse_address(address: str) -> tuple[str, int, str]:
     """
     prefix = "tftp://"
     if not isinstance(address, str) or not address.lower().startswith(prefix):
-        raise ValueError(f"a TFTP address must look like tftp://host:port/filename, got {address!r}")
+        raise ValueError(f"a TFTP address must look like tftp://host:port/filename, "
+                         f"got {address!r}")
     rest = address[len(prefix):]
     netloc, slash, filename = rest.partition("/")
     if not slash or not filename:
@@ -383,7 +384,7 @@ def _download(host: str, port: int, filename: str, out: BinaryIO, timeout: float
             cause = f"TFTP protocol error: {exc}"
         raise TransferError(host, port, filename, cause) from None
     except ConnectionRefusedError:
-        raise TransferError(host, port, filename,
-                            "connection refused: no TFTP server is listening on this port") from None
+        raise TransferError(host, port, filename, "connection refused: no TFTP server is "
+                                                  "listening on this port") from None
     except OSError as exc:
         raise TransferError(host, port, filename, f"network error: {exc}") from exc
