@@ -11,12 +11,15 @@ needs only numpy, scipy, sympy and tftpy.
 """
 
 from .compare import ComparisonModel
+from .controller import PDGains, RobotController, RunRecord, default_gains, execute
+from .dynamics import BlockedJoint, ScaraDynamics
 from .path import PathPoints, example_path, joint_path
 from .point_to_point import minimum_time, trapezoidal
 from .robot import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
 from .teach import TeachInModel
 from .timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
+from .transfer import TransferError, fetch, serve
 
 __version__ = "0.1.0"
 
@@ -42,4 +45,14 @@ __all__ = [
     "LimitViolation",
     "ComparisonModel",
     "TeachInModel",
+    "ScaraDynamics",
+    "BlockedJoint",
+    "execute",
+    "RobotController",
+    "RunRecord",
+    "PDGains",
+    "default_gains",
+    "serve",
+    "fetch",
+    "TransferError",
 ]
