@@ -13,6 +13,7 @@ from __future__ import annotations
 import ast
 import json
 import re
+import zlib
 from pathlib import Path
 
 import nbformat
@@ -24,23 +25,28 @@ import scara_lab as sl
 from scara_lab import exercises as ex
 from scara_lab.exercises import release as rel
 from scara_lab.exercises.__main__ import main
+from scara_lab.controller import default_gains
+from scara_lab.dynamics import ScaraDynamics
 from scara_lab.exercises._splines import _virtual_inputs, virtual_system_reference
+from scara_lab.files import ControllerFileError
 from scara_lab.symbolic import numeric_system
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTRUCTOR = ROOT / "instructor"
 STUDENT = ROOT / "notebooks" / "exercises"
-_DEF = re.compile(r"^def \w+\(", re.M)
+_DEF = re.compile(r"def \w+\(")
 
 
 def notebook_functions(path: Path) -> dict:
-    """The functions a notebook's solution cells define (run in-process, no kernel)."""
+    """The functions a notebook's setup and solution cells define (run in-process, no kernel)."""
     nb = json.loads(path.read_text(encoding="utf-8"))
-    ns: dict = {"np": np, "sl": sl}
-    for cell in nb["cells"]:
-        src = "".join(cell["source"])
-        if cell["cell_type"] == "code" and _DEF.search(src):
-            exec(compile(src, str(path), "exec"), ns)
+    ns: dict = {}
+    code = [c for c in nb["cells"] if c["cell_type"] == "code"]
+    with np.printoptions():             # the setup cell's print options stay in the notebook
+        for i, cell in enumerate(code):
+            src = "".join(cell["source"])
+            if i == 0 or _DEF.match(src):      # the setup cell and the solution cells
+                exec(compile(src, str(path), "exec"), ns)
     return ns
 
 
@@ -54,6 +60,7 @@ def sheet(name: str) -> str:
 
 # ----------------------------------------------------------------------------- the registry
 def test_registry_matches_the_notebooks_and_checkers():
+    assert len(ex.EXERCISES) >= 6
     for stem, names in ex.NOTEBOOKS.items():
         nb = nbformat.read(INSTRUCTOR / f"{stem}.ipynb", as_version=4)
         assert tuple(rel.sheet_exercises(nb)) == names, stem
@@ -69,7 +76,7 @@ def test_instructor_solution_scores_full_marks(name, capsys):
     func = notebook_functions(INSTRUCTOR / sheet(name))[name]
     result = checker(name)(func)
     assert result.passed and result.points == result.max_points == ex.EXERCISES[name].max_points
-    assert result.cases >= 20
+    assert result.cases >= (5 if name == "tune_gains" else 20)     # each a simulated run
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) == 1 and "passed" in out[0] and name in out[0], out
 
@@ -97,7 +104,9 @@ def _some_arguments(name: str) -> dict:
         "virtual_system": dict(t=t, q=q, v0=0, vf=0, a0=0, af=0, t_virtual=np.array([0.5, 1.5])),
         "virtual_positions": dict(t=t, q=q, v0=0, vf=0, a0=0, af=0,
                                   t_virtual=np.array([0.5, 1.5]), m_virtual=np.zeros(2)),
-    }.get(name, {})
+        "verify_reference_file": dict(path="reference.txt"),
+        "tune_gains": dict(path="reference.txt", bound=np.full(4, 1e-3)),
+    }[name]
 
 
 def test_a_checker_needs_a_function_and_survives_bad_answers():
@@ -302,6 +311,70 @@ def _vp_constant_acceleration(t, q, v0, vf, a0, af, t_virtual, m_virtual):
             q[-1] - hl * vf + hl**2 * af / 2 + hl**2 * m_virtual[1] / 6)
 
 
+def _verify_solution():
+    return notebook_functions(INSTRUCTOR / sheet("verify_reference_file"))["verify_reference_file"]
+
+
+def _vf_binary_crc(path):
+    """CRCs over the bytes as they are: a text-mode transfer's CR LF makes them disagree."""
+    raw = Path(path).read_bytes()
+    if b"\r\n" in raw:
+        raise ControllerFileError("the data were changed", path=path, reason="crc")
+    return _verify_solution()(path)
+
+
+def _vf_no_header_check(path):
+    try:
+        return _verify_solution()(path)
+    except ControllerFileError as exc:
+        if exc.reason == "header":
+            return None
+        raise
+
+
+def _vf_plain_value_error(path):
+    try:
+        return _verify_solution()(path)
+    except ControllerFileError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def _vf_data_crc_only(path):
+    raw = Path(path).read_bytes().replace(b"\r\n", b"\n")
+    lines = raw.splitlines(keepends=True)
+    head = [line for line in lines if line.startswith(b"#")]
+    crc = next(line for line in head if line.startswith(b"# data_crc32: ")).split()[-1]
+    if zlib.crc32(b"".join(lines[len(head):])) != int(crc, 16):
+        raise ControllerFileError("the data were changed", path=path, reason="crc")
+
+
+def _vf_accepts_everything(path):
+    return None
+
+
+J = ScaraDynamics().nominal_inertias()
+
+
+def _tg_default(path, bound):
+    return default_gains()
+
+
+def _tg_no_damping(path, bound):
+    return J * 150.0**2, np.zeros(4)
+
+
+def _tg_damping_without_inertia(path, bound):
+    return J * 150.0**2, 2 * 150.0 * np.ones(4)
+
+
+def _tg_same_for_every_joint(path, bound):
+    return np.full(4, 2000.0), np.full(4, 70.0)
+
+
+def _tg_far_too_high(path, bound):
+    return J * 1500.0**2, 2 * 1500.0 * J
+
+
 WRONG = [
     # (exercise, wrong answer, a phrase of the hint it must get, parts that may still pass)
     ("ik", "wrong elbow", "other elbow branch"),
@@ -325,6 +398,16 @@ WRONG = [
     ("virtual_positions", _vp_printed, "rest-to-rest formula printed in the paper"),
     ("virtual_positions", _vp_end_sign, "watch the sign"),
     ("virtual_positions", _vp_constant_acceleration, "not constant"),
+    ("verify_reference_file", _vf_binary_crc, "CR LF"),
+    ("verify_reference_file", _vf_no_header_check, "header_crc32"),
+    ("verify_reference_file", _vf_plain_value_error, "raise scara_lab.files.ControllerFileError"),
+    ("verify_reference_file", _vf_data_crc_only, "Check the header first"),
+    ("verify_reference_file", _vf_accepts_everything, "to be raised"),
+    ("tune_gains", _tg_default, "raise the bandwidth"),
+    ("tune_gains", _tg_no_damping, "under-damped"),
+    ("tune_gains", _tg_damping_without_inertia, "inertias differ"),
+    ("tune_gains", _tg_same_for_every_joint, "outside [0.5, 2]"),
+    ("tune_gains", _tg_far_too_high, "peak torque"),
 ]
 
 
@@ -340,7 +423,7 @@ def test_plausible_wrong_answer_fails_with_its_hint(name, wrong, hint):
 
 
 def test_every_exercise_has_a_wrong_answer_that_fails():
-    assert {n for n, _, _ in WRONG} | {"verify_reference_file"} >= set(ex.EXERCISES)
+    assert {n for n, _, _ in WRONG} == set(ex.EXERCISES)
 
 
 def test_rows_overwritten_fail_only_where_the_rows_merge():
@@ -411,7 +494,7 @@ def test_student_versions_hold_no_solution(path):
     student = nbformat.read(path, as_version=4)
     instructor = nbformat.read(INSTRUCTOR / path.name, as_version=4)
     assert student.metadata["scara_lab"]["exercises"] == rel.sheet_exercises(instructor)
-    solution_lines = set()
+    solution_lines, other_lines = set(), set()
     for cell in instructor.cells:
         inside = False
         for line in cell.source.splitlines():
@@ -419,8 +502,9 @@ def test_student_versions_hold_no_solution(path):
                 inside = True
             elif line.strip() == rel.END:
                 inside = False
-            elif inside and len(line.strip()) > 12:
-                solution_lines.add(line.strip())
+            elif len(line.strip()) > 12:
+                (solution_lines if inside else other_lines).add(line.strip())
+    solution_lines -= other_lines          # a line a try-it cell shares is no secret
     assert solution_lines
     stubs = 0
     for cell in student.cells:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import nbformat
@@ -27,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 INSTRUCTOR = ROOT / "instructor"
 STUDENT = ROOT / "notebooks" / "exercises"
 SHEET1, SHEET2 = "ex01_kinematics_and_timing", "ex02_splines_by_hand"
-CELL_TIMEOUT = 3
+CELL_TIMEOUT = 6      # seconds: short, but far above what a good cell takes here
 
 
 def _instructor(stem: str) -> nbformat.NotebookNode:
@@ -52,12 +53,16 @@ def _drop_uses_of(nb, name: str) -> None:
 @pytest.fixture(scope="module")
 def graded(tmp_path_factory):
     folder = tmp_path_factory.mktemp("submissions")
-    # The instructor versions (one in a student's subfolder) and the student versions.
+    # The instructor versions (one in a student's subfolder) and the student versions; the
+    # sheets whose checks run the simulated robot go to a folder with a longer cell limit.
+    slow = tmp_path_factory.mktemp("submissions_slow")
     _write(_instructor(SHEET1), folder / "alice" / f"{SHEET1}.ipynb")
-    _write(_instructor(SHEET2), folder / f"instructor_{SHEET2}.ipynb")
-    for stem in (SHEET1, SHEET2):
+    for stem in NOTEBOOKS:
+        where = folder if stem in (SHEET1, SHEET2) else slow
+        if stem != SHEET1:
+            _write(_instructor(stem), where / f"instructor_{stem}.ipynb")
         _write(nbformat.read(STUDENT / f"{stem}.ipynb", as_version=4),
-               folder / f"student_{stem}.ipynb")
+               where / f"student_{stem}.ipynb")
 
     # A cell that raises before it defines ik: ik scores zero, move_duration is still graded.
     nb = _instructor(SHEET1)
@@ -100,12 +105,16 @@ def graded(tmp_path_factory):
 
     lines: list[str] = []
     out = folder / "grades.csv"
-    grades = grade(folder, out, timeout=60, cell_timeout=CELL_TIMEOUT, jobs=4, log=lines.append)
-    return {g.notebook: g for g in grades}, out, lines
+    with ThreadPoolExecutor(1) as pool:      # both folders at once, each in its own kernels
+        later = pool.submit(grade, slow, None, timeout=120, cell_timeout=60, jobs=2, log=None)
+        grades = grade(folder, out, timeout=60, cell_timeout=CELL_TIMEOUT, jobs=4,
+                       log=lines.append)
+        more = later.result()
+    return {g.notebook: g for g in grades}, out, lines, {g.notebook: g for g in more}
 
 
 def rows_of(graded, notebook):
-    grades, _, _ = graded
+    grades = {**graded[0], **graded[3]}
     return {r["exercise"]: r for r in grades[notebook].rows}
 
 
@@ -117,27 +126,29 @@ pytestmark = pytest.mark.timeout(300)
 
 
 def test_every_file_is_graded_once_and_the_others_are_skipped(graded):
-    grades, _, _ = graded
-    assert sorted(grades) == sorted([
-        f"alice/{SHEET1}.ipynb", f"instructor_{SHEET2}.ipynb", f"student_{SHEET1}.ipynb",
-        f"student_{SHEET2}.ipynb", "raises.ipynb", "never_ends.ipynb", "loops.ipynb",
-        "missing.ipynb", "crashes.ipynb", "deaf.ipynb", "not_json.ipynb",
-        f"bob_{SHEET2}.ipynb"])
+    grades, _, _, slow = graded
+    assert sorted(slow) == sorted(f"{who}_{s}.ipynb" for s in NOTEBOOKS if s not in (SHEET1, SHEET2)
+                                  for who in ("instructor", "student"))
+    assert sorted(grades) == sorted(
+        [f"alice/{SHEET1}.ipynb", f"instructor_{SHEET2}.ipynb", f"student_{SHEET1}.ipynb",
+         f"student_{SHEET2}.ipynb", "raises.ipynb", "never_ends.ipynb", "loops.ipynb", "missing.ipynb", "crashes.ipynb",
+           "deaf.ipynb", "not_json.ipynb", f"bob_{SHEET2}.ipynb"])
 
 
 def test_instructor_versions_score_full_marks(graded):
-    for notebook, stem in ((f"alice/{SHEET1}.ipynb", SHEET1),
-                           (f"instructor_{SHEET2}.ipynb", SHEET2)):
+    assert len(NOTEBOOKS) >= 4 and sum(map(len, NOTEBOOKS.values())) >= 6
+    for stem in NOTEBOOKS:
+        notebook = f"alice/{stem}.ipynb" if stem == SHEET1 else f"instructor_{stem}.ipynb"
         rows = rows_of(graded, notebook)
         assert tuple(rows) == NOTEBOOKS[stem]
         for name in rows:
             assert full_marks(rows, name), rows[name]["message"]
             assert "passed" in rows[name]["message"]
-        assert graded[0][notebook].status == "ok"
+        assert {**graded[0], **graded[3]}[notebook].status == "ok"
 
 
 def test_student_versions_score_zero_with_helpful_messages(graded):
-    for stem in (SHEET1, SHEET2):
+    for stem in NOTEBOOKS:
         rows = rows_of(graded, f"student_{stem}.ipynb")
         assert tuple(rows) == NOTEBOOKS[stem]
         for name, row in rows.items():
@@ -198,7 +209,7 @@ def test_files_that_are_not_notebooks_score_zero(graded):
 
 
 def test_the_csv_has_one_row_per_notebook_and_exercise(graded):
-    grades, out, _ = graded
+    grades, out, _, _ = graded
     with open(out, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == COLUMNS == ("notebook", "exercise", "points",
@@ -212,7 +223,7 @@ def test_the_csv_has_one_row_per_notebook_and_exercise(graded):
 
 
 def test_progress_line_per_notebook_and_a_summary(graded):
-    grades, out, lines = graded
+    grades, out, lines, _ = graded
     progress = [line for line in lines if line.startswith("[")]
     assert len(progress) == len(grades)
     for g in grades.values():

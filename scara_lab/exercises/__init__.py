@@ -27,6 +27,8 @@ The instructor versions (``instructor/``) hold the solutions between
 (:func:`scara_lab.exercises.release.release`, :func:`scara_lab.exercises.grade.grade`).
 """
 
+from ._control import check_tune_gains
+from ._files import check_verify_reference_file
 from ._framework import CheckResult, ExerciseFailed
 from ._kinematics import check_ik, check_move_duration
 from ._registry import EXERCISES, NOTEBOOKS, Exercise
@@ -44,5 +46,7 @@ __all__ = [
     "check_natural_accelerations",
     "check_virtual_system",
     "check_virtual_positions",
+    "check_verify_reference_file",
+    "check_tune_gains",
     "virtual_system_reference",
 ]

@@ -95,7 +95,10 @@ class Case:
     expected : Any
         The library's answer, or an exception class the call must raise.
     data : dict
-        Anything the comparison needs besides (known wrong answers, scales…).
+        Anything the comparison needs besides (known wrong answers, scales…);
+        ``"check_error"``: a callable that judges an expected exception
+        (returns a :class:`Mismatch` or None); ``"error_hint"``,
+        ``"no_error_hint"``: hints for an unexpected exception or a missing one.
     """
 
     kwargs: dict[str, Any]
@@ -272,8 +275,10 @@ def _run_part(name: str, student: Callable, part: Part, compare: Compare) -> tup
     pts = f"{part.points} point{'s' if part.points != 1 else ''}"
     lines = [f"• {part.title} ({pts}): {failed} of {len(part.cases)} cases failed; "
              f"the first was case {i + 1}:",
-             _indent(_call_text(name, case.kwargs), "    "),
-             _indent(detail, "    "),
+             _indent(_call_text(name, case.kwargs), "    ")]
+    if case.data.get("about"):
+        lines.append(_indent(f"({case.data['about']})", "    "))
+    lines += [_indent(detail, "    "),
              _indent("Hint: " + (hint or part.hint), "    ")]
     return False, "\n".join(lines), len(part.cases)
 
@@ -286,16 +291,18 @@ def _run_case(student: Callable, case: Case, compare: Compare) -> Mismatch | Non
         raise _NotWritten from None
     except Exception as exc:  # the student's bug, reported as part of the answer
         if case.expects_error and isinstance(exc, case.expected):
-            return None
+            check = case.data.get("check_error")     # e.g. the error's reason must be right
+            return check(exc) if check else None
         if case.expects_error:
             return Mismatch(f"expected a {case.expected.__name__}, but it raised "
-                            f"{type(exc).__name__}: {_short(exc)}")
+                            f"{type(exc).__name__}: {_short(exc)}",
+                            case.data.get("wrong_error_hint"))
         return Mismatch(f"expected {fmt(case.expected)}, but it raised "
                         f"{type(exc).__name__}: {_short(exc)}",
                         case.data.get("error_hint"))
     if case.expects_error:
-        return Mismatch(f"expected a {case.expected.__name__} (this case has no answer), "
-                        f"but it returned {fmt(got)}", case.data.get("no_error_hint"))
+        return Mismatch(f"expected a {case.expected.__name__} to be raised, but it returned "
+                        f"{fmt(got)}", case.data.get("no_error_hint"))
     try:
         return compare(case, got)
     except Exception as exc:  # an answer of the wrong kind the comparison could not read

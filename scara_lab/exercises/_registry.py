@@ -45,6 +45,7 @@ class Exercise:
 _SHEET_1 = "ex01_kinematics_and_timing"
 _SHEET_2 = "ex02_splines_by_hand"
 _SHEET_3 = "ex03_controller_files"
+_SHEET_4 = "ex04_pd_tuning"
 
 EXERCISES: dict[str, Exercise] = {e.name: e for e in [
     Exercise("ik", "inverse kinematics of the SCARA's arm, both elbows", _SHEET_1, 7),
@@ -52,6 +53,8 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in [
     Exercise("natural_accelerations", "the natural spline's tridiagonal system", _SHEET_2, 4),
     Exercise("virtual_positions", "virtual positions for non-zero end velocities", _SHEET_2, 4),
     Exercise("virtual_system", "the virtual-point system A x = b, n = 2, 3 included", _SHEET_2, 5),
+    Exercise("verify_reference_file", "verifying a damaged controller file", _SHEET_3, 5),
+    Exercise("tune_gains", "PD gains that keep the following error within a bound", _SHEET_4, 5),
 ]}
 
 NOTEBOOKS: dict[str, tuple[str, ...]] = {}
