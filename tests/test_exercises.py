@@ -588,3 +588,14 @@ def test_command_line_release(tmp_path, capsys):
     assert out.count("wrote ") == len(list(INSTRUCTOR.glob("*.ipynb")))
     assert main(["release", "--out", str(tmp_path), "--source", str(tmp_path / "none")]) == 2
     assert "not a folder" in capsys.readouterr().err
+
+
+def test_ik_that_refuses_the_edge_of_the_workspace_is_told_why():
+    def strict(x, y, l1, l2, elbow="right"):
+        c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        if abs(c2) > 1:
+            raise ValueError("out of reach")
+        return _ik_never_refuses(x, y, l1, l2, elbow)
+    result = ex.check_ik(strict, quiet=True, raise_on_fail=False)
+    assert result.points == result.max_points - 1
+    assert "edge of the workspace" in result.message and "rounding" in result.message

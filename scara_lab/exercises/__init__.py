@@ -7,16 +7,24 @@ solution).  A passing checker prints one "passed" line and returns a
 :class:`CheckResult`; a failing one raises :class:`ExerciseFailed` (so that
 the check cell shows as failed) unless called with ``raise_on_fail=False``.
 
-=========================  ======================================================
-checker                    the student writes
-=========================  ======================================================
-``check_ik``               ``ik(x, y, l1, l2, elbow)``: the arm's inverse kinematics
-``check_move_duration``    ``move_duration(q0, qf, vmax, amax)``: a synchronised trapezoid
-``check_natural_accelerations``  ``natural_accelerations(t, q)``: the natural spline's system
-``check_virtual_system``   ``virtual_system(t, q, v0, vf, a0, af, t_virtual)``: A and b
-``check_virtual_positions``  ``virtual_positions(..., m_virtual)``: q_2 and q_{n+1}
-``check_verify_reference_file``  ``verify_reference_file(path)``: a damaged controller file
-=========================  ======================================================
+The exercises (:data:`EXERCISES`; sheet, points):
+
+- ``check_ik``: ``ik(x, y, l1, l2, elbow)``, the arm's inverse kinematics (sheet 1, 7)
+- ``check_move_duration``: ``move_duration(q0, qf, vmax, amax)``, the shortest
+  synchronised trapezoidal move (sheet 1, 6)
+- ``check_natural_accelerations``: ``natural_accelerations(t, q)``, the natural
+  spline's tridiagonal system (sheet 2, 4)
+- ``check_virtual_positions``: ``virtual_positions(t, q, v0, vf, a0, af, t_virtual,
+  m_virtual)``, the virtual points for any end conditions (sheet 2, 4)
+- ``check_virtual_system``: ``virtual_system(t, q, v0, vf, a0, af, t_virtual)``, the
+  paper's ``A`` and ``b``, n = 2 and 3 included (sheet 2, 5)
+- ``check_verify_reference_file``: ``verify_reference_file(path)``, a damaged
+  controller file (sheet 3, 5)
+- ``check_tune_gains``: ``tune_gains(path, bound)``, PD gains for a following-error
+  bound on the simulated robot (sheet 4, 5)
+
+The cases are random but fixed (``seed=`` draws another set), so a failing
+case stays the same while the student works on it.
 
 The instructor versions (``instructor/``) hold the solutions between
 ``### BEGIN SOLUTION`` and ``### END SOLUTION``; from the command line::

@@ -91,6 +91,11 @@ def _ik_parts(rng: np.random.Generator) -> list[Part]:
             elbow = "right" if len(edge) % 4 < 2 else "left"
             case = _ik_case(float(x), float(y), l1, l2, elbow)
             case.data["edge"] = True
+            case.data["error_hint"] = ("this point lies on the edge of the workspace, within "
+                                       "reach: rounding pushed the cosine of θ2 a hair beyond "
+                                       "±1. Refuse a point only when it is beyond ±1 by more "
+                                       "than rounding (say 1e-9), and clip the cosine before "
+                                       "np.arccos.")
             edge.append(case)
 
     far: list[Case] = []

@@ -22,6 +22,10 @@ A file that is not a notebook, a kernel that dies or stops answering, all
 end in zero rows with a message saying so, and grading goes on with the next
 file.  One progress line per notebook; a summary at the end; a CSV with the
 columns ``notebook, exercise, points, max_points, message``.
+
+The time limits keep a grading run finite; they are not a sandbox.  A
+submission runs with the grader's rights, so grade untrusted submissions in
+a container or a throw-away account.
 """
 
 from __future__ import annotations
