@@ -223,6 +223,18 @@ class LabServer:
             time.sleep(delay)            # polling a socket: short, growing steps
             delay = min(2 * delay, 0.5)
 
+    def _api(self, method: str, path: str) -> Any:
+        request = urllib.request.Request(f"{self.base_url}/api/{path}", method=method,
+                                         headers={"Authorization": f"token {self.token}"})
+        with urllib.request.urlopen(request, timeout=10) as response:
+            body = response.read()
+        return json.loads(body) if body else None
+
+    def shutdown_kernels(self) -> None:
+        """End every session and its kernel (frees memory once a test is done with its notebook)."""
+        for session in self._api("GET", "sessions"):
+            self._api("DELETE", f"sessions/{session['id']}")
+
     def log_tail(self, lines: int = 40) -> str:
         """The last lines of the server's log (for error messages)."""
         if self.log_path is None or not self.log_path.exists():

@@ -83,6 +83,9 @@ def page(browser, lab_server: bs.LabServer) -> Iterator[object]:
         yield pg
     finally:
         context.close()
+        # The notebook's kernel is not needed any more; the server stays for the next test.
+        with contextlib.suppress(Exception):
+            lab_server.shutdown_kernels()
 
 
 @contextlib.contextmanager
