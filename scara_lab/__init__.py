@@ -13,7 +13,10 @@ needs only numpy, scipy, sympy and tftpy.
 from .compare import ComparisonModel
 from .controller import PDGains, RobotController, RunRecord, default_gains, execute
 from .dynamics import BlockedJoint, ScaraDynamics
+from .files import (ControllerFileError, ReferenceData, read_coefficient_file,
+                    read_reference_file, write_coefficient_file, write_reference_file)
 from .path import PathPoints, example_path, joint_path
+from .plan import plan_trajectory, read_path_csv, trapezoidal_path
 from .point_to_point import minimum_time, trapezoidal
 from .robot import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
@@ -55,4 +58,13 @@ __all__ = [
     "serve",
     "fetch",
     "TransferError",
+    "ControllerFileError",
+    "ReferenceData",
+    "write_reference_file",
+    "read_reference_file",
+    "write_coefficient_file",
+    "read_coefficient_file",
+    "plan_trajectory",
+    "trapezoidal_path",
+    "read_path_csv",
 ]
