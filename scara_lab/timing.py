@@ -159,9 +159,10 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
     Returns
     -------
     list of LimitViolation
-        One entry per segment, joint and quantity that exceeds its limit,
-        at the segment's worst point (found exactly from the coefficients).
-        Empty when the trajectory is feasible.
+        One entry per joint, quantity and stretch of consecutive segments
+        beyond the limit, at the stretch's worst point (found exactly from
+        the coefficients), sorted by time.  Empty when the trajectory is
+        feasible.
     """
     _check_traj(traj)
     robot = Scara() if robot is None else robot
@@ -181,14 +182,21 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
         else:
             excess = np.abs(vals) - (vlim if order == 1 else alim)
         worst = np.argmax(excess, axis=1)               # (segments, joints)
-        seg, jnt = np.nonzero(np.take_along_axis(excess, worst[:, None], 1)[:, 0] > tol)
-        for s, j in zip(seg.tolist(), jnt.tolist()):
-            value = float(vals[s, worst[s, j], j])
-            if order == 0:
-                limit = float(lo[j] if value < lo[j] else hi[j])
-            else:
-                limit = float(np.copysign((vlim if order == 1 else alim)[j], value))
-            out.append(LimitViolation(j, quantity, float(times[s, worst[s, j], j]), value, limit))
+        seg_excess = np.take_along_axis(excess, worst[:, None], 1)[:, 0]
+        bad = seg_excess > tol
+        for j in np.flatnonzero(bad.any(axis=0)).tolist():
+            # One report per run of consecutive violating segments: a peak
+            # on a shared knot belongs to both neighbours but is one event.
+            segs = np.flatnonzero(bad[:, j])
+            for run in np.split(segs, np.flatnonzero(np.diff(segs) > 1) + 1):
+                s = int(run[np.argmax(seg_excess[run, j])])
+                value = float(vals[s, worst[s, j], j])
+                if order == 0:
+                    limit = float(lo[j] if value < lo[j] else hi[j])
+                else:
+                    limit = float(np.copysign((vlim if order == 1 else alim)[j], value))
+                out.append(LimitViolation(j, quantity, float(times[s, worst[s, j], j]), value,
+                                          limit))
     out.sort(key=lambda v: (v.time, v.joint))
     return out
 

@@ -60,7 +60,8 @@ def test_check_limits_position_and_clean_case():
     q = np.zeros((3, 4))
     q[:, 2] = [0.1, 0.25, 0.1]            # the quill goes above its 0.2 m stroke
     viol = check_limits(natural_spline(t, q), robot)
-    assert [(v.joint, v.quantity) for v in viol] == [(2, "position"), (2, "position")]
+    assert [(v.joint, v.quantity) for v in viol] == [(2, "position")]   # one stretch, one report
+    assert viol[0].time == pytest.approx(5.0) and viol[0].value == pytest.approx(0.25)
     assert viol[0].limit == 0.2
     with pytest.raises(ValueError, match="no time scaling can fix"):
         scale_to_limits(natural_spline(t, q), robot)
@@ -102,3 +103,12 @@ def test_trapezoid_within_limits_of_robot():
 def test_check_limits_needs_four_joints():
     with pytest.raises(ValueError, match="`traj` must have 4 joints"):
         check_limits(natural_spline([0, 1], [0, 1]), Scara())
+
+
+def test_check_limits_reports_a_peak_on_a_knot_once():
+    """Regression: a peak on a knot shared by two segments was reported twice."""
+    robot = Scara()
+    fast = time_scaled(scale_to_limits(example_traj(), robot), 0.5)
+    viol = check_limits(fast, robot)
+    keys = [(v.joint, v.quantity, round(v.time, 9)) for v in viol]
+    assert viol and len(keys) == len(set(keys))
