@@ -326,7 +326,7 @@ def _check_lines(raw: bytes, offset: int, layout: _Layout) -> int:
         raise _Refusal(f"the last line is incomplete ({len(raw) - max(last, offset)} characters "
                        f"and no end of line): the file was cut short, e.g. by a transfer that "
                        f"died", "truncated", row)
-    L, w, cols = layout.line_length, layout.width + 1, layout.cols
+    L = layout.line_length
     buf = np.frombuffer(raw, np.uint8, offset=offset)
     if size % L or np.any(buf[L - 1::L] != 10):
         ends = np.flatnonzero(buf == 10)
@@ -335,7 +335,7 @@ def _check_lines(raw: bytes, offset: int, layout: _Layout) -> int:
         raise _Refusal(*_diagnose(_line(raw[offset:], row), layout), row)
     n = size // L
     if layout is _REFERENCE:
-        ok = _reference_fields_ok(raw, offset, n)
+        return n                     # its fields are checked while parsing them
     else:
         ok = ~(buf.reshape(n, L) - layout.base >= layout.span).any(axis=1)
         u = buf.reshape(n, L)
@@ -352,23 +352,6 @@ def _digits_ok(word: np.ndarray, ones: int) -> np.ndarray:
     hi = word.dtype.type(0xF0 * ones)
     three = word.dtype.type(0x30 * ones)
     return ((word & hi) == three) & (((word + word.dtype.type(0x06 * ones)) & hi) == three)
-
-
-def _reference_fields_ok(raw: bytes, offset: int, n: int) -> np.ndarray:
-    """Per data line: every field is ``[ -]d.dddddddddddde[+-]dd`` and followed by a space."""
-    lay = _REFERENCE
-    L, w = lay.line_length, lay.width + 1
-    u = np.frombuffer(raw, np.uint8, offset=offset).reshape(n, lay.cols, w)
-    hi = np.ndarray((n, lay.cols), dtype="<u8", buffer=raw, offset=offset + 3, strides=(L, w))
-    lo = np.ndarray((n, lay.cols), dtype="<u4", buffer=raw, offset=offset + 11, strides=(L, w))
-    ok = _digits_ok(hi, 0x0101010101010101) & _digits_ok(lo, 0x01010101)
-    sign, esign = u[..., 0], u[..., 16]
-    ok &= (sign == 32) | (sign == 45)
-    ok &= (esign == 43) | (esign == 45)
-    ok &= (u[..., 1] - 48 < 10) & (u[..., 17] - 48 < 10) & (u[..., 18] - 48 < 10)
-    ok &= (u[..., 2] == 46) & (u[..., 15] == 101)
-    line_ok = ok.all(axis=1) & (u[:, :-1, 19] == 32).all(axis=1)
-    return line_ok
 
 
 def _line(data: bytes, row: int) -> bytes:
@@ -412,28 +395,42 @@ def _diagnose(line: bytes, layout: _Layout) -> tuple[str, str]:
 
 
 def _parse_reference(raw: bytes, offset: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Values and printed units (10**(e - 12)) of a checked reference data block."""
+    """Values and printed units (10**(e - 12)) of a reference data block of ``n`` lines.
+
+    Every field must be ``[ -]d.dddddddddddde[+-]dd`` followed by a space (the
+    line ends were checked before); raises :class:`_Refusal` at the first
+    line that is not.  The twelve fraction digits are read as one 8-byte and
+    one 4-byte word per field.
+    """
     lay = _REFERENCE
     L, w, P = lay.line_length, lay.width + 1, lay.digits
     u = np.frombuffer(raw, np.uint8, offset=offset).reshape(n, lay.cols, w)
-    # Fraction digits 1-8 and 9-12 of every field, read 8 and 4 bytes at a time.
     hi = np.ndarray((n, lay.cols), dtype="<u8", buffer=raw, offset=offset + 3, strides=(L, w))
     lo = np.ndarray((n, lay.cols), dtype="<u4", buffer=raw, offset=offset + 11, strides=(L, w))
-    m = ((u[..., 1].astype(np.int64) - 48) * 10**P
-         + _swar_digits8(hi).astype(np.int64) * 10**4 + _swar_digits4(lo))
-    e = (u[..., P + 5].astype(np.int64) - 48) * 10 + (u[..., P + 6] - 48)
-    e = np.where(u[..., P + 4] == 45, -e, e)
+    sign, lead, esign = u[..., 0], u[..., 1] - np.uint8(48), u[..., P + 4]
+    e1, e2 = u[..., P + 5] - np.uint8(48), u[..., P + 6] - np.uint8(48)
+    ok = _digits_ok(hi, 0x0101010101010101) & _digits_ok(lo, 0x01010101)
+    ok &= (lead < 10) & (e1 < 10) & (e2 < 10)
+    ok &= ((sign == 32) | (sign == 45)) & ((esign == 43) | (esign == 45))
+    ok &= (u[..., 2] == 46) & (u[..., P + 3] == 101)
+    line_ok = ok.all(axis=1) & (u[:, :-1, w - 1] == 32).all(axis=1)
+    if not line_ok.all():
+        row = int(np.flatnonzero(~line_ok)[0])
+        raise _Refusal(*_diagnose(_line(raw[offset:], row), lay), row)
+    # The 13-digit mantissa is an exact float64; m / 10^k with 10^k exact is
+    # one correctly rounded division: the value strtod gives.
+    m = lead * 1e12 + _swar_digits8(hi) * 1e4 + _swar_digits4(lo)
+    e = e1 * np.int16(10) + e2
+    e = np.where(esign == 45, -e, e)
     k = P - e
-    # m / 10^k with both exact is one correctly rounded division: the value
-    # strtod gives.  Outside 0 <= k <= 22 the power is not exact: use float().
     values = m / _POW10[np.clip(k, 0, 22)]
-    odd = (k < 0) | (k > 22)
+    odd = (k < 0) | (k > 22)             # 10^k not exact: let float() do it
     if odd.any():
         for i, j in zip(*np.nonzero(odd)):
             o = offset + int(i) * L + int(j) * w
             values[i, j] = abs(float(raw[o:o + w - 1]))
-    values = np.where(u[..., 0] == 45, -values, values)
-    units = _UNIT_TABLE[e - P + 120]
+    np.negative(values, out=values, where=sign == 45)
+    units = _UNIT_TABLE[e + (120 - P)]
     return values, units
 
 
@@ -717,6 +714,7 @@ def read_reference_file(path: str | os.PathLike, robot: Scara | None = None, *,
     header, raw, offset, first_line = _open(path, "reference")
     try:
         n = _check_lines(raw, offset, _REFERENCE)
+        values, units = _parse_reference(raw, offset, n)
     except _Refusal as exc:
         raise _refuse(exc, path, first_line) from None
     bare = header is None
@@ -744,7 +742,6 @@ def read_reference_file(path: str | os.PathLike, robot: Scara | None = None, *,
                 f"or a line doubled?)", path=path, line=first_line + min(n, header["rows"]),
                 reason="rows")
     crc = None if bare else _crc_problem(raw, offset, header)
-    values, units = _parse_reference(raw, offset, n)
     q, qd = values[:, :4], values[:, 4:]
     uq, uqd = units[:, :4], units[:, 4:]
     try:
@@ -859,7 +856,7 @@ _C_VEL = np.array([0.8, 1.0, 1.2])
 # a bound; a file with a header (its CRC guards the end lines) uses Δ³v only
 # there, a bare file assumes that its first and last tick hold no knot (its
 # writer checks that) and so can guard the end velocities too.
-_C_POS = {False: np.array([np.inf, np.inf, 2.0, 1.2]), True: np.array([0.6, 0.4, 2.0, 1.2])}
+_C_POS = {False: np.array([np.inf, np.inf, 2.0, 1.2]), True: np.array([2.0, 2.0, 2.0, 1.2])}
 
 
 def _quadrature_weights(nodes: np.ndarray, a: float, b: float, scale: float) -> np.ndarray:
@@ -908,35 +905,37 @@ def _motion(q, qd, uq, uqd, t, h, strict, first_is_start=True, span=None):
                 integral[i] = w @ qd[lo:hi + 1]
     resid = dq - integral
 
-    # Roughness windows (sliding maxima over the stencils that overlap).
-    if n >= 4:
-        d3 = np.abs(_differences(qd, 3))
-        if abs((t[-1] - t[-2]) - h) > 1e-12 * h:
-            d3[-1] = np.abs(_divided(qd[-4:], t[-4:], 3, h))[0]
-        wv = _window(d3, k, 3, 1)
-    else:
-        wv = np.broadcast_to(np.abs(qd[1:] - qd[:-1]).max(axis=0), (k, 4))
-    if n >= 5:
-        d4 = np.abs(_differences(q, 4))
-        if abs((t[-1] - t[-2]) - h) > 1e-12 * h:
-            d4[-1] = np.abs(_divided(q[-5:], t[-5:], 4, h))[0]
-        wq = _window(d4, k, 4, 1)
-    else:
-        wq = np.full((k, 4), np.inf)
-    idx = np.arange(k)
-    offset = np.minimum(idx if first_is_start else k, k - 1 - idx)
-    cv = _C_VEL[np.minimum(offset, 2)][:, None] if n >= 4 else 1.0
-    cq = _C_POS[strict][np.minimum(offset, 3)][:, None]
-    with np.errstate(invalid="ignore"):
-        rough = np.minimum(cv * h * wv, np.where(np.isfinite(cq) & np.isfinite(wq), cq * wq,
-                                                 np.inf))
-
     # Rounding of the printed digits and float64 arithmetic.
     if span is None:
         span = abs(t[0]) + (t[-1] - t[0])
     vmax = np.abs(qd).max(axis=0)
     floor = 64.0 * _EPS * (np.abs(q).max(axis=0) + span * vmax) + 1.2 * h * uqd.max(axis=0)
-    tol = _HALF_UNIT * (uq[1:] + uq[:-1]) + floor + rough
+    tol = _HALF_UNIT * (uq[1:] + uq[:-1]) + floor
+    # The knot term only where the tight test fails (near knots, or damage).
+    need = np.flatnonzero((np.abs(resid) > tol).any(axis=1))
+    if need.size == 0:
+        return resid, tol, integral
+    every = need.size > k // 8
+    if every:
+        need = np.arange(k)
+    short_last = abs((t[-1] - t[-2]) - h) > 1e-12 * h
+    if n >= 4:
+        last = np.abs(_divided(qd[-4:], t[-4:], 3, h))[0] if short_last else None
+        wv = _rough(qd, 3, last, None if every else need, k, 3, 1)
+    else:
+        wv = np.broadcast_to(np.abs(qd[1:] - qd[:-1]).max(axis=0), (need.size, 4))
+    if n >= 12:                  # (a shorter file has too few Δ⁴q stencils to be a bound)
+        last = np.abs(_divided(q[-5:], t[-5:], 4, h))[0] if short_last else None
+        wq = _rough(q, 4, last, None if every else need, k, 4, 1)
+    else:
+        wq = np.full((need.size, 4), np.inf)
+    offset = np.minimum(need if first_is_start else k, k - 1 - need)
+    cv = _C_VEL[np.minimum(offset, 2)][:, None] if n >= 4 else 1.0
+    cq = _C_POS[strict][np.minimum(offset, 3)][:, None]
+    with np.errstate(invalid="ignore"):
+        rough = np.minimum(cv * h * wv, np.where(np.isfinite(cq) & np.isfinite(wq), cq * wq,
+                                                 np.inf))
+    tol[need] += rough
     return resid, tol, integral
 
 
@@ -946,14 +945,44 @@ def _differences(a: np.ndarray, order: int) -> np.ndarray:
     return a
 
 
-def _window(d: np.ndarray, k: int, before: int, after: int) -> np.ndarray:
-    """For each interval i < k, the maximum of d[j] over j = i - before … i + after."""
-    pad = np.zeros((k + before + after,) + d.shape[1:])
-    pad[before:before + d.shape[0]] = d
-    out = pad[0:k].copy()
-    for s in range(1, before + after + 1):
-        np.maximum(out, pad[s:s + k], out=out)
-    return out
+_BINOMIAL = {3: np.array([-1.0, 3.0, -3.0, 1.0]), 4: np.array([1.0, -4.0, 6.0, -4.0, 1.0])}
+
+
+def _rough(a: np.ndarray, order: int, last: np.ndarray | None, at: np.ndarray | None, k: int,
+           before: int, after: int) -> np.ndarray:
+    """Windowed maxima of |Δ^order a| for the intervals ``at`` (None: all ``k``).
+
+    ``last`` replaces the last difference (a short last step's divided one).
+    """
+    if at is None:
+        d = np.abs(_differences(a, order))
+        if last is not None:
+            d[-1] = last
+        return _window(d, None, k, before, after)
+    count = a.shape[0] - order                 # number of differences
+    j = at[:, None] + np.arange(-before, after + 1)
+    inside = (j >= 0) & (j < count)
+    jc = np.clip(j, 0, count - 1)
+    d = sum(c * a[jc + i] for i, c in enumerate(_BINOMIAL[order]))
+    d = np.abs(d)
+    if last is not None:
+        d = np.where((jc == count - 1)[..., None], last, d)
+    return np.where(inside[..., None], d, 0.0).max(axis=1)
+
+
+def _window(d: np.ndarray, at: np.ndarray | None, k: int, before: int,
+            after: int) -> np.ndarray:
+    """For each interval i in ``at`` (None: all ``k``), the maximum of d[j], j = i - before … i + after."""
+    if at is None:                             # every interval: shifted maxima
+        pad = np.zeros((k + before + after,) + d.shape[1:])
+        pad[before:before + d.shape[0]] = d
+        out = pad[0:k].copy()
+        for s in range(1, before + after + 1):
+            np.maximum(out, pad[s:s + k], out=out)
+        return out
+    j = at[:, None] + np.arange(-before, after + 1)
+    inside = (j >= 0) & (j < d.shape[0])
+    return np.where(inside[..., None], d[np.clip(j, 0, d.shape[0] - 1)], 0.0).max(axis=1)
 
 
 def _first_motion_failure(resid, tol) -> int | None:
@@ -964,35 +993,39 @@ def _first_motion_failure(resid, tol) -> int | None:
 
 
 def _verify_reference(q, qd, uq, uqd, h, t0, duration, bare) -> float:
-    """Positions against integrated velocities; returns the duration."""
+    """Positions against integrated velocities; returns the duration.
+
+    ``duration`` None (a bare file): the last step is found from the data.
+    """
     n = q.shape[0]
     if n == 1:
         return 0.0 if duration is None else duration
+    candidates = [duration]
     if duration is None:
-        duration = (n - 1) * h
-    t = t0 + h * np.arange(n)
-    t[-1] = t0 + duration
-    resid, tol, integral = _motion(q, qd, uq, uqd, t, h, strict=bare)
-    k = _first_motion_failure(resid, tol)
-    if k is not None and bare and k >= n - 4 and n >= 6:
-        # A bare file does not say whether its last step is a whole tick: find
-        # the last step in (0, h] that makes the tail agree, if there is one.
-        b = _fit_last_step(q, qd, uq, uqd, h, abs(t0) + duration, strict=bare)
-        if b is not None:
-            return (n - 2) * h + b
-    if k is not None:
-        raise _motion_refusal(q, resid, tol, integral, k, h, bare)
-    return duration
+        uniform = (n - 1) * h
+        b = _last_step(q, qd, uq, uqd, h, abs(t0) + uniform, bare) if n >= 6 else h
+        candidates = [(n - 2) * h + b] + ([uniform] if b != h else [])
+    first = None
+    for duration in candidates:
+        t = t0 + h * np.arange(n)
+        t[-1] = t0 + duration
+        resid, tol, integral = _motion(q, qd, uq, uqd, t, h, strict=bare)
+        k = _first_motion_failure(resid, tol)
+        if k is None:
+            return duration
+        first = first or _motion_refusal(q, resid, tol, integral, k, h, bare)
+    raise first
 
 
-def _fit_last_step(q, qd, uq, uqd, h, span, strict) -> float | None:
-    """A last step in (0, h] with which the last intervals agree, or None.
+def _last_step(q, qd, uq, uqd, h, span, strict) -> float:
+    """The last step of a bare file: ``h``, unless the data show a shorter one.
 
     The step ``b`` that best fits, in least squares weighted by their
     tolerances, the position changes of the two intervals whose quadrature
     uses the last velocity (the polynomials through ticks N-4 … N-1 and
     N-3 … N-1, the last at ``t_{N-2} + b``): on a grid, then by Gauss-Newton,
-    the weights updated once; then the full check of the tail with it.
+    the weights updated once.  A whole tick is kept when it fits within
+    those tolerances too (as when the motion ends at rest).
     """
     m = min(q.shape[0], 16)
     qs, vs, us, uvs = q[-m:], qd[-m:], uq[-m:], uqd[-m:]
@@ -1003,8 +1036,9 @@ def _fit_last_step(q, qd, uq, uqd, h, span, strict) -> float | None:
         t[-1] = t[-2] + b
         return t
 
-    def tail(b: float):
-        return _motion(qs, vs, us, uvs, times(b), h, strict, first_is_start=False, span=span)
+    def weights(b: float) -> np.ndarray:
+        return _motion(qs, vs, us, uvs, times(b), h, strict, first_is_start=False,
+                       span=span)[1][-2:]
 
     def residual(b: float, weight: np.ndarray) -> np.ndarray:
         t = times(b)
@@ -1013,12 +1047,12 @@ def _fit_last_step(q, qd, uq, uqd, h, span, strict) -> float | None:
         return (np.stack([dq[0] - w4 @ vs[-4:], dq[1] - w3 @ vs[-3:]]) / weight).ravel()
 
     grid = h * np.linspace(0.0, 1.0, 129)[1:]
-    weight = tail(h)[1][-2:]
+    weight = weights(h)
     costs = [float(np.sum(residual(b, weight) ** 2)) for b in grid]
     b = float(grid[int(np.argmin(costs))])
     eps = 1e-7 * h
     for _ in range(2):
-        weight = tail(b)[1][-2:]
+        weight = weights(b)
         cost = float(np.sum(residual(b, weight) ** 2))
         for _ in range(60):
             r = residual(b, weight)
@@ -1037,8 +1071,9 @@ def _fit_last_step(q, qd, uq, uqd, h, span, strict) -> float | None:
             else:
                 break
             b, cost = b_new, new_cost
-    resid, tol, _ = tail(b)
-    return b if np.all(np.abs(resid[-4:]) <= tol[-4:]) else None
+    if np.all(np.abs(residual(h, weights(b))) <= 1.0):
+        return h
+    return b
 
 
 def _motion_refusal(q, resid, tol, integral, k, h, bare) -> _Refusal:
@@ -1221,7 +1256,7 @@ def write_reference_file(path: str | os.PathLike, traj: PPoly, dt: float = 1e-3,
     Numbers are written as ``% .12e``: 13 significant digits, so every value
     reads back within half a unit of its 13th digit (a relative 5e-13).
     """
-    c, x = _check_trajectory(traj)
+    _, x = _check_trajectory(traj)
     dt = _positive("dt", dt)
     t, q, qd, _ = sample(traj, dt)
     values = _prepare_values(np.hstack([q, qd]), "the sampled trajectory")

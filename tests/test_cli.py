@@ -1,0 +1,234 @@
+"""The command line: exit statuses and messages (``main([...])``, and one real process)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scara_lab import Scara, example_path, read_coefficient_file, read_reference_file
+from scara_lab.__main__ import _build_parser, main
+
+
+def run(capsys, *argv):
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    return status, out, err
+
+
+def one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def csv_file(tmp_path, rows, header="t,x,y,z,phi", name="points.csv"):
+    path = tmp_path / name
+    path.write_text(header + "\n" + "\n".join(",".join(str(v) for v in r) for r in rows) + "\n")
+    return path
+
+
+GOOD_ROWS = [(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.35, 0.12, 0.16, 0.7),
+             (2.0, 0.05, 0.42, 0.1, 1.4)]
+
+
+# ---------------------------------------------------------------------------- plan
+@pytest.mark.parametrize("method", ["virtual", "natural", "trapezoidal"])
+def test_plan_the_example_path(tmp_path, capsys, method):
+    status, out, err = run(capsys, "plan", "--method", method, "--out", str(tmp_path / "out"))
+    assert status == 0 and err == ""
+    ref, coef = tmp_path / "out" / "reference.txt", tmp_path / "out" / "coefficients.txt"
+    data = read_reference_file(ref)
+    traj = read_coefficient_file(coef)
+    assert traj.method == data.method == method
+    assert f"{method} method" in out and "the built-in example path" in out
+    assert f"duration {traj.duration:.3f} s, {traj.c.shape[1]} segments" in out
+    assert f"{data.rows} rows" in out
+    assert f"{ref.stat().st_size} bytes" in out and f"{coef.stat().st_size} bytes" in out
+    assert "limits: within the robot's joint, velocity and acceleration limits" in out
+    assert data.duration == pytest.approx(example_path().t[-1])
+
+
+def test_plan_a_csv_with_end_velocities_bare_and_left_elbow(tmp_path, capsys):
+    rows = [r + (0, 0, 0, 0) for r in GOOD_ROWS]
+    rows[0] = GOOD_ROWS[0] + (0.05, 0.0, 0.0, 0.0)
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi")
+    status, out, err = run(capsys, "plan", str(path), "--out", str(tmp_path / "o"), "--bare",
+                           "--elbow", "left", "--dt", "0.002")
+    assert status == 0, err
+    assert "elbow left" in out and "at 0.002 s" in out
+    ref = read_reference_file(tmp_path / "o" / "reference.txt", dt=0.002)
+    assert ref.bare and ref.rows == 1001
+    q0 = Scara().ik(np.array(GOOD_ROWS[0][1:]), elbow="left")
+    np.testing.assert_allclose(ref.positions[0], q0, atol=1e-9)
+    # The tool starts moving along x at 0.05 m/s.
+    tool = (Scara().fk(ref.positions[1]) - Scara().fk(ref.positions[0])) / 0.002
+    np.testing.assert_allclose(tool[:2], [0.05, 0.0], atol=2e-3)
+
+
+def test_plan_reports_moves_lengthened_by_the_limits(tmp_path, capsys):
+    rows = [(0.0, 0.45, -0.2, 0.02, 0.0), (0.05, 0.05, 0.42, 0.1, 1.4)]
+    status, out, err = run(capsys, "plan", str(csv_file(tmp_path, rows)), "--method",
+                           "trapezoidal", "--out", str(tmp_path / "o"))
+    assert status == 0, err
+    assert "lengthen" in out and "late" in out
+
+
+def test_plan_beyond_the_limits_writes_and_warns(tmp_path, capsys):
+    rows = [(0.0, 0.45, -0.2, 0.02, 0.0), (0.2, 0.05, 0.42, 0.1, 1.4)]
+    path = csv_file(tmp_path, rows)
+    status, out, err = run(capsys, "plan", str(path), "--out", str(tmp_path / "o"))
+    assert status == 3
+    assert "violation" in out
+    assert "warning" in one_line(err) and "--scale-to-limits" in err
+    assert (tmp_path / "o" / "reference.txt").exists()
+    status, out, err = run(capsys, "verify", str(tmp_path / "o" / "reference.txt"),
+                           "--robot-limits")
+    assert status == 1 and "limits" in one_line(err)
+    status, out, err = run(capsys, "plan", str(path), "--out", str(tmp_path / "o2"),
+                           "--scale-to-limits")
+    assert status == 0 and "within the robot's" in out
+
+
+@pytest.mark.parametrize("rows,header,match", [
+    ([(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.9, 0.0, 0.1, 0.0)], "t,x,y,z,phi",
+     r"points.csv, line 3: point 1 .*outside the reachable annulus"),
+    ([(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.4, 0.0, 0.5, 0.0)], "t,x,y,z,phi",
+     r"line 3: .*stroke"),
+    ([(0.0, 0.45, -0.2, 0.02), (1.0, 0.4, 0.0, 0.5)], "t,x,y,z", "missing column"),
+    ([(0.0, 0.45, -0.2, 0.02, "x"), (1.0, 0.4, 0.0, 0.5, 0)], "t,x,y,z,phi",
+     "line 2: phi = 'x' is not a number"),
+    ([(1.0, 0.45, -0.2, 0.02, 0), (0.5, 0.4, 0.0, 0.1, 0)], "t,x,y,z,phi",
+     "line 3: t = 0.5 s does not come after"),
+])
+def test_plan_bad_input_is_one_line_and_status_1(tmp_path, capsys, rows, header, match):
+    status, out, err = run(capsys, "plan", str(csv_file(tmp_path, rows, header)), "--out",
+                           str(tmp_path / "o"))
+    assert status == 1
+    line = one_line(err)
+    assert line.startswith("python -m scara_lab plan: error: ")
+    assert re.search(match, line), line
+    assert not (tmp_path / "o" / "reference.txt").exists()
+
+
+def test_plan_end_velocities_need_the_virtual_method(tmp_path, capsys):
+    rows = [GOOD_ROWS[0] + (0.05, 0, 0, 0), GOOD_ROWS[1] + (0, 0, 0, 0)]
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi")
+    status, out, err = run(capsys, "plan", str(path), "--method", "natural", "--out",
+                           str(tmp_path / "o"))
+    assert status == 1 and "--method virtual" in one_line(err)
+
+
+def test_plan_missing_csv_and_unwritable_out(tmp_path, capsys):
+    status, out, err = run(capsys, "plan", str(tmp_path / "nope.csv"), "--out", str(tmp_path))
+    assert status == 1 and "nope.csv: No such file" in one_line(err)
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    status, out, err = run(capsys, "plan", "--out", str(blocker))
+    assert status == 1 and "file" in one_line(err)
+
+
+# ---------------------------------------------------------------------------- verify
+def test_verify_good_files(tmp_path, capsys):
+    assert run(capsys, "plan", "--out", str(tmp_path))[0] == 0
+    for name, words in (("reference.txt", "good reference file (virtual): 3001 rows"),
+                        ("coefficients.txt", "good coefficient file (virtual): 7 segments")):
+        status, out, err = run(capsys, "verify", str(tmp_path / name), "--robot-limits")
+        assert status == 0 and err == ""
+        assert words in out and "within the default robot's limits" in out
+
+
+def test_verify_bare_files_and_their_sample_period(tmp_path, capsys):
+    assert run(capsys, "plan", "--out", str(tmp_path), "--bare", "--dt", "0.002")[0] == 0
+    status, out, err = run(capsys, "verify", str(tmp_path / "reference.txt"))
+    assert status == 1 and "integrated velocities" in one_line(err)
+    status, out, err = run(capsys, "verify", str(tmp_path / "reference.txt"), "--dt", "0.002")
+    assert status == 0 and "good bare reference file: 1501 rows at 0.002 s" in out
+    status, out, err = run(capsys, "verify", str(tmp_path / "coefficients.txt"))
+    assert status == 0 and "good bare coefficient file" in out
+
+
+def test_verify_damaged_missing_and_odd_files(tmp_path, capsys):
+    assert run(capsys, "plan", "--out", str(tmp_path))[0] == 0
+    ref = tmp_path / "reference.txt"
+    lines = ref.read_text().splitlines(keepends=True)
+    lines[500] = lines[500][:6] + ("1" if lines[500][6] != "1" else "2") + lines[500][7:]
+    ref.write_text("".join(lines))
+    status, out, err = run(capsys, "verify", str(ref))
+    assert status == 1 and out == ""
+    line = one_line(err)
+    assert "line 501" in line and "changed after writing" in line
+    status, out, err = run(capsys, "verify", str(tmp_path / "missing.txt"))
+    assert status == 1 and "missing.txt: no such file" in one_line(err)
+    status, out, err = run(capsys, "verify", str(tmp_path))
+    assert status == 1 and "folder" in one_line(err)
+    (tmp_path / "empty.txt").write_text("")
+    status, out, err = run(capsys, "verify", str(tmp_path / "empty.txt"))
+    assert status == 1 and "empty" in one_line(err)
+    (tmp_path / "junk.txt").write_text("hello world\n")
+    status, out, err = run(capsys, "verify", str(tmp_path / "junk.txt"))
+    assert status == 1 and "2 numbers on the first line" in one_line(err)
+    status, out, err = run(capsys, "verify", str(tmp_path / "coefficients.txt"), "--dt", "0.001")
+    assert status == 1 and "reference files only" in one_line(err)
+
+
+# ---------------------------------------------------------------------------- usage
+@pytest.mark.parametrize("argv", [
+    ["plan"],                                       # --out is required
+    ["plan", "--out", "x", "--method", "cubic"],
+    ["plan", "--out", "x", "--dt", "-1"],
+    ["plan", "--out", "x", "--dt", "abc"],
+    ["verify"],
+    ["frobnicate"],
+    ["verify", "a", "b"],
+])
+def test_usage_errors_are_one_line_and_status_2(capsys, argv):
+    status, out, err = run(capsys, *argv)
+    assert status == 2
+    assert "--help" in one_line(err)
+
+
+def test_help_and_no_command(capsys):
+    status, out, err = run(capsys, "--help")
+    assert status == 0 and "plan" in out and "verify" in out and "exit status" in out
+    status, out, err = run(capsys, "plan", "--help")
+    assert status == 0 and "t,x,y,z,phi" in out
+    status, out, err = run(capsys)
+    assert status == 2 and "COMMAND" in err
+
+
+def test_parser_is_built_by_one_function_with_a_command_per_subparser():
+    parser = _build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    assert set(sub.choices) == {"plan", "verify"}
+    assert all(callable(p.get_default("func")) for p in sub.choices.values())
+
+
+def test_internal_errors_are_one_line_too(capsys, monkeypatch):
+    import scara_lab.__main__ as cli
+
+    def broken(args):
+        raise ZeroDivisionError("boom")
+    monkeypatch.setattr(cli, "_cmd_verify", broken)
+    status, out, err = run(capsys, "verify", "x")
+    assert status == 1 and "internal error (ZeroDivisionError: boom)" in one_line(err)
+
+
+def test_a_real_process(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "scara_lab", "plan", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "reference file" in done.stdout and done.stderr == ""
+    done = subprocess.run([sys.executable, "-m", "scara_lab", "verify",
+                           str(tmp_path / "reference.txt")], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "good reference file" in done.stdout
+    done = subprocess.run([sys.executable, "-m", "scara_lab", "verify",
+                           str(tmp_path / "absent.txt")], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 1 and done.stdout == ""
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
