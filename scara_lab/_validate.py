@@ -13,6 +13,7 @@ import numpy as np
 
 __all__ = [
     "as_finite_array",
+    "as_scalar",
     "as_times",
     "as_path_values",
     "as_per_joint",
@@ -55,9 +56,50 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
             raise ValueError(f"`{name}` must be {want}, got an array of shape {arr.shape}")
     bad = ~np.isfinite(arr)
     if bad.any():
+        if arr.ndim == 0:
+            raise ValueError(f"`{name}` must be a finite number, got {arr[()]}")
         i = first_bad_index(bad)
         raise ValueError(f"`{name}` must hold finite numbers only, but `{name}[{i}]` is {arr[i]}")
     return arr
+
+
+def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
+              unit: str = "") -> float:
+    """One finite real number (a Python ``float``), optionally > 0 or ≥ 0.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : number
+        What the user passed (a bool is refused: it is almost always a slip).
+    positive, nonnegative : bool
+        Require ``value > 0`` or ``value >= 0``.
+    unit : str
+        Appended to the value in messages (``"s"``, ``"rad/s"``).
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not one finite real number, or out of the range asked.
+    """
+    if value is None or isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ValueError(f"`{name}` must be a number, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"`{name}` must be a number, got {value!r:.80}") from None
+    if arr.ndim != 0:
+        raise ValueError(f"`{name}` must be one number, got an array of shape {arr.shape}")
+    v = float(arr)
+    if not np.isfinite(v):
+        raise ValueError(f"`{name}` must be a finite number, got {v}")
+    suffix = f" {unit}" if unit else ""
+    if positive and not v > 0:
+        raise ValueError(f"`{name}` must be positive, got {v:g}{suffix}")
+    if nonnegative and not v >= 0:
+        raise ValueError(f"`{name}` must not be negative, got {v:g}{suffix}")
+    return v
 
 
 def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
