@@ -45,6 +45,8 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
         If ``value`` is not numeric, has the wrong number of dimensions or
         holds NaN or infinite values.
     """
+    if value is None:                 # numpy would make it NaN and blame the "value"
+        raise ValueError(f"`{name}` must be an array of real numbers, got None")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

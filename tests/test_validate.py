@@ -41,3 +41,8 @@ def test_zero_dimensional_non_finite_message_has_no_empty_index():
     assert "[()]" not in str(info.value) and "`x` must be a finite number" in str(info.value)
     with pytest.raises(ValueError, match=r"`q\[1\]` is nan"):
         as_finite_array("q", [0.0, float("nan")])
+
+
+def test_none_is_named_as_none_not_as_nan():
+    with pytest.raises(ValueError, match="`kp` must be an array of real numbers, got None"):
+        as_finite_array("kp", None)
