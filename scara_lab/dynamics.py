@@ -64,10 +64,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import Sequence
 
 import numpy as np
 
-from ._validate import as_finite_array
+from numpy.typing import ArrayLike
+
+from ._validate import as_finite_array, as_scalar
 from .robot import JOINT_NAMES, Scara
 
 __all__ = ["ScaraDynamics", "ScaraSimulator", "BlockedJoint"]
@@ -75,7 +78,17 @@ __all__ = ["ScaraDynamics", "ScaraSimulator", "BlockedJoint"]
 _COUPLED = (0, 1, 3)      # θ1, θ2, θ4 share the inertia matrix; d3 is on its own
 
 
-def _four(name: str, value, positive: bool = False, nonnegative: bool = False) -> tuple:
+def _joint_index(name: str, joint: object) -> int:
+    """A joint index 0..3 (an integer; a bool or a float such as 1.0 is a slip)."""
+    if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)) \
+            or not 0 <= joint <= 3:
+        raise ValueError(f"`{name}` must be a joint index 0..3 ({', '.join(JOINT_NAMES)}), "
+                         f"got {joint!r}")
+    return int(joint)
+
+
+def _four(name: str, value: ArrayLike, positive: bool = False, nonnegative: bool = False
+          ) -> tuple:
     v = as_finite_array(name, value, ndim=1)
     if v.shape != (4,):
         raise ValueError(f"`{name}` must have one value per joint (4), got shape {v.shape}")
@@ -90,6 +103,15 @@ def _four(name: str, value, positive: bool = False, nonnegative: bool = False) -
     return tuple(float(x) for x in v)
 
 
+def _broadcast(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> tuple[int, ...]:
+    """The common shape of two stacks of joint vectors, or a ValueError naming both."""
+    try:
+        return np.broadcast_shapes(a.shape, b.shape)
+    except ValueError:
+        raise ValueError(f"`{name_a}` (shape {a.shape}) and `{name_b}` (shape {b.shape}) must "
+                         f"have the same shape, or shapes that broadcast") from None
+
+
 @dataclass(frozen=True)
 class BlockedJoint:
     """Fault injection: ``joint`` seizes ``at`` seconds after the trajectory starts."""
@@ -98,10 +120,8 @@ class BlockedJoint:
     at: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.joint not in (0, 1, 2, 3):
-            raise ValueError(f"`joint` must be 0..3 ({', '.join(JOINT_NAMES)}), got {self.joint!r}")
-        if not (math.isfinite(self.at) and self.at >= 0):
-            raise ValueError(f"`at` must be a time ≥ 0 in s, got {self.at!r}")
+        object.__setattr__(self, "joint", _joint_index("joint", self.joint))
+        object.__setattr__(self, "at", as_scalar("at", self.at, nonnegative=True, unit="s"))
 
 
 @dataclass(frozen=True)
@@ -178,10 +198,7 @@ class ScaraDynamics:
                                  f"got {v.tolist()}")
             object.__setattr__(self, name, tuple(float(x) for x in v))
         for name in ("quill_mass", "wrist_inertia", "gravity"):
-            v = float(as_finite_array(name, getattr(self, name), ndim=0))
-            if v < 0:
-                raise ValueError(f"`{name}` must not be negative, got {v:g}")
-            object.__setattr__(self, name, v)
+            object.__setattr__(self, name, as_scalar(name, getattr(self, name), nonnegative=True))
         for name, kind in (("gear_ratios", "positive"), ("rotor_inertias", "nonnegative"),
                            ("viscous", "nonnegative"), ("coulomb", "nonnegative"),
                            ("friction_velocity", "positive"), ("torque_limits", "positive")):
@@ -226,14 +243,14 @@ class ScaraDynamics:
                          self.quill_mass + jr[2], i4 + jr[3]])
 
     # ------------------------------------------------------------------ the model (vectorised)
-    def _q(self, name: str, q) -> np.ndarray:
+    def _q(self, name: str, q: ArrayLike) -> np.ndarray:
         q = as_finite_array(name, q)
         if q.shape[-1:] != (4,):
             raise ValueError(f"`{name}` must end in 4 joint values (θ1, θ2, d3, θ4), "
                              f"got shape {q.shape}")
         return q
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape ``(..., 4, 4)``, symmetric positive definite."""
         q = self._q("q", q)
         a, b, c = self.arm_constants
@@ -248,33 +265,35 @@ class ScaraDynamics:
         M[..., 0, 3] = M[..., 3, 0] = M[..., 1, 3] = M[..., 3, 1] = i4
         return M
 
-    def coriolis(self, q, qd) -> np.ndarray:
+    def coriolis(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Coriolis and centrifugal torques ``C(q, q̇) q̇``, shape ``(..., 4)``."""
         q, qd = self._q("q", q), self._q("qd", qd)
         h = self.arm_constants[2] * np.sin(q[..., 1])
-        out = np.zeros(np.broadcast_shapes(q.shape, qd.shape))
+        out = np.zeros(_broadcast("q", q, "qd", qd))
         out[..., 0] = -h * (2 * qd[..., 0] * qd[..., 1] + qd[..., 1] ** 2)
         out[..., 1] = h * qd[..., 0] ** 2
         return out
 
-    def gravity_torque(self, q=None) -> np.ndarray:
+    def gravity_torque(self, q: ArrayLike | None = None) -> np.ndarray:
         """Gravity torques ``g`` (only the quill feels gravity), shape ``(4,)``."""
         return np.array([0.0, 0.0, self.quill_mass * self.gravity, 0.0])
 
-    def friction(self, qd) -> np.ndarray:
+    def friction(self, qd: ArrayLike) -> np.ndarray:
         """Motor and gear friction ``b q̇ + F tanh(q̇ / v)``, shape ``(..., 4)``."""
         qd = self._q("qd", qd)
         b, F, v = (np.array(x) for x in (self.viscous, self.coulomb, self.friction_velocity))
         return b * qd + F * np.tanh(qd / v)
 
-    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> np.ndarray:
         """Torques ``τ = M q̈ + C q̇ + g + f`` that produce ``qdd``, shape ``(..., 4)``."""
         qdd = self._q("qdd", qdd)
+        _broadcast("q", self._q("q", q), "qdd", qdd)
         M = self.mass_matrix(q)
         return (np.einsum("...ij,...j->...i", M, qdd) + self.coriolis(q, qd)
                 + self.gravity_torque() + self.friction(qd))
 
-    def forward_dynamics(self, q, qd, tau, blocked=()) -> np.ndarray:
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike,
+                         blocked: Sequence[int] = ()) -> np.ndarray:
         """Accelerations ``q̈ = M⁻¹ (τ - C q̇ - g - f)`` for one state, shape ``(4,)``.
 
         ``blocked`` joints are held (their acceleration is 0 and the rest
@@ -284,20 +303,27 @@ class ScaraDynamics:
         q, qd, tau = self._q("q", q), self._q("qd", qd), self._q("tau", tau)
         if q.shape != (4,) or qd.shape != (4,) or tau.shape != (4,):
             raise ValueError("`forward_dynamics` takes one state: q, qd and tau of shape (4,)")
+        if isinstance(blocked, (int, np.integer)):
+            blocked = (blocked,)
+        try:
+            held = {_joint_index(f"blocked[{i}]", j) for i, j in enumerate(blocked)}
+        except TypeError:
+            raise ValueError(f"`blocked` must be a sequence of joint indices 0..3, "
+                             f"got {blocked!r}") from None
         rhs = tau - self.coriolis(q, qd) - self.gravity_torque() - self.friction(qd)
-        free = [j for j in range(4) if j not in set(blocked)]
+        free = [j for j in range(4) if j not in held]
         out = np.zeros(4)
         if free:
             M = self.mass_matrix(q)
             out[free] = np.linalg.solve(M[np.ix_(free, free)], rhs[free])
         return out
 
-    def kinetic_energy(self, q, qd) -> np.ndarray:
+    def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """``½ q̇ᵀ M q̇``, shape ``(...)``."""
         qd = self._q("qd", qd)
         return 0.5 * np.einsum("...i,...ij,...j->...", qd, self.mass_matrix(q), qd)
 
-    def potential_energy(self, q) -> np.ndarray:
+    def potential_energy(self, q: ArrayLike) -> np.ndarray:
         """``m3 g0 d3`` (zero at the quill's lowest position)."""
         q = self._q("q", q)
         return self.quill_mass * self.gravity * q[..., 2]
@@ -310,9 +336,8 @@ class ScaraDynamics:
         the largest rate here is the Coulomb term's slope at rest,
         ``k = b + F / v``, over the smallest inertia the joint can have.
         """
-        dt = float(as_finite_array("dt", dt, ndim=0))
-        if dt <= 0:
-            raise ValueError(f"`dt` must be a positive period in s, got {dt:g}")
+        dt = as_scalar("dt", dt, positive=True, unit="s")
+        safety = as_scalar("safety", safety, positive=True)
         a, b, c = self.arm_constants
         jr, i4 = self.reflected_inertias, self.wrist_inertia
         # Smallest effective inertia per joint: the inverse of the largest (M⁻¹)_jj.
@@ -324,8 +349,8 @@ class ScaraDynamics:
             worst = max(worst, float(np.max(k * minv)))
         return max(1, int(math.ceil(dt * worst / safety)))
 
-    def simulator(self, q0=None, qd0=None, dt: float = 1e-3, substeps: int | None = None
-                  ) -> "ScaraSimulator":
+    def simulator(self, q0: ArrayLike | None = None, qd0: ArrayLike | None = None,
+                  dt: float = 1e-3, substeps: int | None = None) -> "ScaraSimulator":
         """A :class:`ScaraSimulator` of this robot, at rest at ``q0`` by default."""
         return ScaraSimulator(self, q0, qd0, dt, substeps)
 
@@ -369,17 +394,17 @@ class ScaraSimulator:
     __slots__ = ("dynamics", "dt", "substeps", "q", "qd", "t", "steps", "saturated", "applied",
                  "_blocked", "_held", "_k")
 
-    def __init__(self, dynamics: ScaraDynamics, q0=None, qd0=None, dt: float = 1e-3,
+    def __init__(self, dynamics: ScaraDynamics, q0: ArrayLike | None = None,
+                 qd0: ArrayLike | None = None, dt: float = 1e-3,
                  substeps: int | None = None) -> None:
         if not isinstance(dynamics, ScaraDynamics):
             raise ValueError(f"`dynamics` must be a ScaraDynamics, got {type(dynamics).__name__}")
         self.dynamics = dynamics
-        self.dt = float(as_finite_array("dt", dt, ndim=0))
-        if self.dt <= 0:
-            raise ValueError(f"`dt` must be a positive period in s, got {self.dt:g}")
+        self.dt = as_scalar("dt", dt, positive=True, unit="s")
         if substeps is None:
             substeps = dynamics.stable_substeps(self.dt)
-        if not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) \
+                or substeps < 1:
             raise ValueError(f"`substeps` must be a positive integer, got {substeps!r}")
         self.substeps = int(substeps)
         q0 = np.zeros(4) if q0 is None else _four("q0", q0)
@@ -402,19 +427,19 @@ class ScaraSimulator:
     # ------------------------------------------------------------------ faults and brakes
     @property
     def blocked(self) -> frozenset:
+        """The seized joints (indices 0..3)."""
         return frozenset(self._blocked)
 
     def block(self, joint: int) -> None:
         """Seize ``joint`` where it is: it stops dead and stays there."""
-        if joint not in (0, 1, 2, 3):
-            raise ValueError(f"`joint` must be 0..3 ({', '.join(JOINT_NAMES)}), got {joint!r}")
+        joint = _joint_index("joint", joint)
         self._blocked.add(joint)
         self._held[joint] = self.q[joint]
         self.qd[joint] = 0.0
 
     def release(self, joint: int | None = None) -> None:
         """Free ``joint`` (all joints when None)."""
-        for j in (range(4) if joint is None else (joint,)):
+        for j in (range(4) if joint is None else (_joint_index("joint", joint),)):
             self._blocked.discard(j)
             self._held.pop(j, None)
 
@@ -424,8 +449,13 @@ class ScaraSimulator:
             self.block(j)
 
     # ------------------------------------------------------------------ one period
-    def accelerations(self, q, qd, tau) -> list[float]:
+    def accelerations(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> list[float]:
         """``q̈`` for the given state and (already saturated) torques, blocks respected."""
+        return self._accelerations(_four("q", q), _four("qd", qd), _four("tau", tau))
+
+    def _accelerations(self, q: Sequence[float], qd: Sequence[float],
+                       tau: Sequence[float]) -> list[float]:
+        # The unchecked hot path of step(): plain floats in, plain floats out.
         (k11, k12, k22, k44, i4, c, m33, grav, visc, coul, inv_v, _) = self._k
         c2, s2 = math.cos(q[1]), math.sin(q[1])
         v0, v1, v2, v3 = qd
@@ -463,12 +493,22 @@ class ScaraSimulator:
                 out[j] = a
         return out
 
-    def step(self, tau) -> None:
+    def step(self, tau: ArrayLike) -> None:
         """Advance one period ``dt`` with the torques ``tau`` held (zero-order hold).
 
         Each torque is limited to its drive's peak (``saturated`` tells which
         were); blocked joints do not move.
+
+        Raises
+        ------
+        ValueError
+            ``tau`` is not 4 finite numbers (N·m for θ1, θ2, θ4; N for d3).
         """
+        self._step(_four("tau", tau))
+
+    def _step(self, tau: Sequence[float]) -> None:
+        # The 1 ms loop's own entry: the controller's torques are 4 floats by
+        # construction, so the per-tick cost stays free of input checks.
         lim = self._k[11]
         t = self.applied = [0.0] * 4
         sat = self.saturated
@@ -482,7 +522,7 @@ class ScaraSimulator:
                 t[j], sat[j] = x, False
         h = self.dt / self.substeps
         q, qd = self.q, self.qd
-        acc = self.accelerations
+        acc = self._accelerations
         for _ in range(self.substeps):
             a = acc(q, qd, t)
             # Semi-implicit Euler: velocity first, then position with the new velocity.

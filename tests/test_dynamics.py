@@ -288,3 +288,76 @@ def test_bad_simulator_arguments():
         BlockedJoint(7, 0.1)
     with pytest.raises(ValueError, match="at"):
         BlockedJoint(1, -1.0)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"quill_mass": [1.0, 2.0]}, r"`quill_mass` must be one number"),
+    ({"gravity": "9.81"}, r"`gravity` must be a number"),
+    ({"wrist_inertia": -0.1}, r"`wrist_inertia` must not be negative"),
+])
+def test_bad_scalar_parameters_are_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ScaraDynamics(**kwargs)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: dyn.coriolis(np.zeros((2, 4)), np.zeros((3, 4))), r"`q` \(shape \(2, 4\)\) and `qd`"),
+    (lambda: dyn.inverse_dynamics(np.zeros((2, 4)), np.zeros(4), np.zeros((3, 4))),
+     r"`q` \(shape \(2, 4\)\) and `qdd`"),
+    (lambda: dyn.forward_dynamics(np.zeros(4), np.zeros(4), np.zeros(4), blocked=[7]),
+     r"`blocked\[0\]` must be a joint index 0..3"),
+    (lambda: dyn.forward_dynamics(np.zeros(4), np.zeros(4), np.zeros(4), blocked="x"),
+     r"`blocked\[0\]` must be a joint index"),
+    (lambda: dyn.friction(None), r"`qd` must be an array of real numbers, got None"),
+    (lambda: dyn.stable_substeps(1e-3, safety=0), r"`safety` must be positive"),
+    (lambda: dyn.stable_substeps("1ms"), r"`dt` must be a number"),
+])
+def test_bad_model_arguments_are_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_forward_dynamics_takes_one_blocked_joint_as_an_int():
+    tau = np.array([1.0, 1.0, 30.0, 0.1])
+    one = dyn.forward_dynamics(np.zeros(4), np.zeros(4), tau, blocked=1)
+    np.testing.assert_array_equal(one, dyn.forward_dynamics(np.zeros(4), np.zeros(4), tau,
+                                                            blocked=[1]))
+    assert one[1] == 0.0
+
+
+@pytest.mark.parametrize("tau, match", [
+    ([1.0, 2.0], r"`tau` must have one value per joint \(4\)"),
+    ("abcd", r"`tau` must be an array of real numbers"),
+    ([0.0, np.nan, 0.0, 0.0], r"`tau` must hold finite numbers only, but `tau\[1\]` is nan"),
+])
+def test_simulator_step_refuses_bad_torques_and_leaves_the_state(tau, match):
+    # Regression: a NaN torque was integrated silently, a short list raised IndexError.
+    sim = dyn.simulator(np.array([0.1, 0.2, 0.1, 0.0]))
+    before = sim.state
+    with pytest.raises(ValueError, match=match):
+        sim.step(tau)
+    np.testing.assert_array_equal(sim.state[0], before[0])
+    assert sim.steps == 0
+
+
+def test_simulator_joint_arguments_are_checked():
+    sim = dyn.simulator()
+    for call in (lambda: sim.release(5), lambda: sim.block(True), lambda: sim.block(1.0)):
+        with pytest.raises(ValueError, match=r"`joint` must be a joint index 0..3"):
+            call()
+    with pytest.raises(ValueError, match=r"`q` must have one value per joint"):
+        sim.accelerations([0.0], [0.0] * 4, [0.0] * 4)
+    with pytest.raises(ValueError, match=r"`at` must be a number, got 'x'"):
+        BlockedJoint(1, "x")
+    with pytest.raises(ValueError, match="joint"):
+        BlockedJoint(True, 0.1)
+    assert BlockedJoint(np.int64(2), 1).at == 1.0 and type(BlockedJoint(np.int64(2)).joint) is int
+
+
+def test_checked_step_matches_the_controllers_unchecked_step():
+    tau = [20.0, -5.0, 30.0, 0.2]
+    a, b = dyn.simulator(), dyn.simulator()
+    for _ in range(50):
+        a.step(np.array(tau))
+        b._step(tau)
+    assert a.q == b.q and a.qd == b.qd
