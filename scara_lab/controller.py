@@ -43,9 +43,10 @@ from pathlib import Path
 from typing import Any, Literal, NamedTuple, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import files
-from ._validate import as_finite_array
+from ._validate import as_finite_array, as_scalar
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from .point_to_point import trapezoidal
 from .robot import JOINT_NAMES, JOINT_UNITS, Scara
@@ -92,6 +93,8 @@ StopMode = Literal["hold", "brake"]
 def home_position(robot: Scara | None = None) -> np.ndarray:
     """Where the simulated arm starts: stretched along x, quill at the top, wrist at 0."""
     robot = Scara() if robot is None else robot
+    if not isinstance(robot, Scara):
+        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
     return np.array([0.0, 0.0, robot.z_stroke[1], 0.0])
 
 
@@ -123,7 +126,8 @@ class PDGains:
             object.__setattr__(self, name, tuple(float(x) for x in v))
 
     def scaled(self, factor: float) -> "PDGains":
-        """Both gains multiplied by ``factor`` (e.g. to show gains that are too low)."""
+        """Both gains multiplied by ``factor`` ≥ 0 (e.g. to show gains that are too low)."""
+        factor = as_scalar("factor", factor, nonnegative=True)
         return PDGains(tuple(factor * k for k in self.kp), tuple(factor * k for k in self.kd))
 
 
@@ -142,11 +146,11 @@ def default_gains(dynamics: ScaraDynamics | None = None, bandwidth: float = 60.0
     enough for the 1 ms sampled loop.
     """
     dynamics = ScaraDynamics() if dynamics is None else dynamics
-    if not (bandwidth > 0 and math.isfinite(bandwidth)):
-        raise ValueError(f"`bandwidth` must be a positive angular frequency in rad/s, "
-                         f"got {bandwidth!r}")
-    if not (damping > 0 and math.isfinite(damping)):
-        raise ValueError(f"`damping` must be a positive damping ratio, got {damping!r}")
+    if not isinstance(dynamics, ScaraDynamics):
+        raise ValueError(f"`dynamics` must be a scara_lab.ScaraDynamics, "
+                         f"got {type(dynamics).__name__}")
+    bandwidth = as_scalar("bandwidth", bandwidth, positive=True, unit="rad/s")
+    damping = as_scalar("damping", damping, positive=True)
     J = dynamics.nominal_inertias()
     return PDGains(tuple(J * bandwidth**2), tuple(2.0 * damping * bandwidth * J))
 
@@ -638,7 +642,7 @@ class Scheduler:
                 vr_.extend(nan4)
             q_.extend(q)
             qd_.extend(qd)
-            sim.step(ctrl.torque(q, qd))
+            sim._step(ctrl.torque(q, qd))          # 4 floats by construction: no checks per tick
             tau_.extend(sim.applied)
             sat_.extend(sim.saturated)
             self.tick += 1
@@ -658,6 +662,61 @@ class Scheduler:
             "torques": np.asarray(self._tau, dtype=float).reshape(shape),
             "saturated": np.asarray(self._sat, dtype=bool).reshape(shape),
         }
+
+
+# ---------------------------------------------------------------------- argument checks
+#: What :func:`execute` runs: a local file, ``(host, port, filename)`` or ``"tftp://..."``.
+Source = str | os.PathLike | tuple[str, int, str]
+
+
+def _tftp_tuple(source: tuple) -> tuple[str, int, str]:
+    """``(host, port, filename)`` of a TFTP source given as a tuple, checked."""
+    if len(source) != 3:
+        raise ValueError(f"a TFTP `source` must be (host, port, filename), got {source!r}")
+    host, port, name = source
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"the host of the TFTP `source` must be a non-empty string, "
+                         f"got {host!r}")
+    if isinstance(port, bool) or not isinstance(port, (int, np.integer)) \
+            or not 0 < port <= 65535:
+        raise ValueError(f"the port of the TFTP `source` must be an integer in 1..65535, "
+                         f"got {port!r}")
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"the file name of the TFTP `source` must be a non-empty string, "
+                         f"got {name!r}")
+    return host, int(port), name
+
+
+def _as_gains(gains: object) -> PDGains:
+    """A :class:`PDGains`, or one built from a pair ``(kp, kd)``."""
+    if isinstance(gains, PDGains):
+        return gains
+    if isinstance(gains, (tuple, list)) and len(gains) == 2:
+        return PDGains(*gains)
+    raise ValueError(f"`gains` must be a PDGains or a pair (kp, kd) of 4 gains each, "
+                     f"got {gains!r:.80}")
+
+
+def _as_faults(faults: object) -> list[BlockedJoint]:
+    """The injected faults as a list of :class:`BlockedJoint` (one alone is accepted too)."""
+    if isinstance(faults, BlockedJoint):
+        return [faults]
+    if isinstance(faults, (str, bytes)) or not hasattr(faults, "__iter__"):
+        raise ValueError(f"`faults` must be a sequence of BlockedJoint(joint, at), "
+                         f"got {faults!r:.80}")
+    out = []
+    for i, f in enumerate(faults):
+        if isinstance(f, BlockedJoint):
+            out.append(f)
+        elif isinstance(f, (tuple, list)) and 1 <= len(f) <= 2:
+            try:
+                out.append(BlockedJoint(*f))
+            except ValueError as exc:
+                raise ValueError(f"`faults[{i}]`: {exc}") from None
+        else:
+            raise ValueError(f"`faults[{i}]` must be a BlockedJoint(joint, at) or a pair "
+                             f"(joint, at), got {f!r:.80}")
+    return out
 
 
 # ---------------------------------------------------------------------- a) + the whole run
@@ -682,7 +741,12 @@ class RobotController:
     """
 
     def __init__(self, robot: Scara | None = None, dynamics: ScaraDynamics | None = None,
-                 q_initial=None) -> None:
+                 q_initial: ArrayLike | None = None) -> None:
+        if dynamics is not None and not isinstance(dynamics, ScaraDynamics):
+            raise ValueError(f"`dynamics` must be a scara_lab.ScaraDynamics, "
+                             f"got {type(dynamics).__name__}")
+        if robot is not None and not isinstance(robot, Scara):
+            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
         if dynamics is None:
             robot = Scara() if robot is None else robot
             dynamics = ScaraDynamics(robot=robot)
@@ -699,8 +763,8 @@ class RobotController:
         self.events: list[Event] = []
 
     # -- a) read and verify --------------------------------------------------
-    def _obtain(self, source, download_dir, timeout: float, retries: int
-                ) -> tuple[Path, str, str | None, Path | None]:
+    def _obtain(self, source: Source, download_dir: str | os.PathLike | None, timeout: float,
+                retries: int) -> tuple[Path, str, str | None, Path | None]:
         """The local file to run (``source`` itself, or its TFTP download).
 
         Returns the path, a label for the log, a note on the download, and
@@ -709,9 +773,7 @@ class RobotController:
         """
         address = None
         if isinstance(source, tuple):
-            if len(source) != 3:
-                raise ValueError(f"a TFTP source must be (host, port, filename), got {source!r}")
-            address = tuple(source)
+            address = _tftp_tuple(source)
         elif isinstance(source, str) and source.lower().startswith("tftp://"):
             address = parse_address(source)
         if address is None:
@@ -721,10 +783,13 @@ class RobotController:
             path = Path(source)
             return path, str(path), None, None
         host, port, name = address
+        if download_dir is not None and not Path(download_dir).is_dir():
+            raise ValueError(f"`download_dir` must be an existing folder, got "
+                             f"{str(download_dir)!r}")
         folder = Path(download_dir) if download_dir is not None else Path(
             tempfile.mkdtemp(prefix="scara_cabinet_"))
         try:
-            local = fetch(host, int(port), name, folder, timeout=timeout, retries=retries)
+            local = fetch(host, port, name, folder, timeout=timeout, retries=retries)
         except BaseException:
             if download_dir is None:
                 shutil.rmtree(folder, ignore_errors=True)
@@ -733,7 +798,8 @@ class RobotController:
         note = f"downloaded {label} by TFTP ({local.stat().st_size} bytes) to {local}"
         return local, label, note, (folder if download_dir is None else None)
 
-    def read(self, path: Path, kind: str | None = None, check_limits: bool = True):
+    def read(self, path: Path, kind: str | None = None, check_limits: bool = True
+             ) -> "SampledReference | PolynomialReference":
         """a) + b): read and verify the file, and convert it to a reference source.
 
         The verification is :mod:`scara_lab.files`' own (layout, header,
@@ -759,8 +825,8 @@ class RobotController:
     # -- the whole run ---------------------------------------------------------
     def execute(
         self,
-        source,
-        gains: PDGains | None = None,
+        source: Source,
+        gains: PDGains | tuple | None = None,
         *,
         kind: str | None = None,
         stop: StopMode = "hold",
@@ -779,21 +845,24 @@ class RobotController:
         """Run a controller file, steps a) to f).  See :func:`execute` for the parameters."""
         if stop not in ("hold", "brake"):
             raise ValueError(f"`stop` must be 'hold' or 'brake', got {stop!r}")
+        approach_fraction = as_scalar("approach_fraction", approach_fraction)
         if not 0 < approach_fraction <= 1:
             raise ValueError(f"`approach_fraction` must be in (0, 1], got {approach_fraction!r}")
-        if not velocity_tolerance >= 0:
-            raise ValueError(f"`velocity_tolerance` must be ≥ 0, got {velocity_tolerance!r}")
-        if not settle_time >= 0:
-            raise ValueError(f"`settle_time` must be ≥ 0 s, got {settle_time!r}")
+        velocity_tolerance = as_scalar("velocity_tolerance", velocity_tolerance, nonnegative=True)
+        settle_time = as_scalar("settle_time", settle_time, nonnegative=True, unit="s")
+        if isinstance(supervisor_period, bool) or not isinstance(supervisor_period,
+                                                                 (int, np.integer)) \
+                or supervisor_period < 1:
+            raise ValueError(f"`supervisor_period` must be a positive whole number of 1 ms "
+                             f"ticks, got {supervisor_period!r}")
+        supervisor_period = int(supervisor_period)
         max_err = DEFAULT_FOLLOWING_ERROR if max_following_error is None else max_following_error
         max_err = as_finite_array("max_following_error", max_err, ndim=1)
         if max_err.shape != (4,) or np.any(max_err <= 0):
             raise ValueError(f"`max_following_error` must be 4 positive numbers, "
                              f"got {max_err.tolist()}")
-        faults = [f if isinstance(f, BlockedJoint) else BlockedJoint(*f) for f in faults]
-        gains = default_gains(self.dynamics) if gains is None else gains
-        if not isinstance(gains, PDGains):
-            gains = PDGains(*gains)
+        faults = _as_faults(faults)
+        gains = default_gains(self.dynamics) if gains is None else _as_gains(gains)
 
         # a) read and verify the file (a download first for a TFTP source).
         path, label, fetched, scratch = self._obtain(source, download_dir, timeout, retries)
@@ -868,8 +937,9 @@ class RobotController:
         )
 
 
-def execute(source, robot: Scara | None = None, gains: PDGains | None = None, *,
-            dynamics: ScaraDynamics | None = None, q_initial=None, **options) -> RunRecord:
+def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple | None = None,
+            *, dynamics: ScaraDynamics | None = None, q_initial: ArrayLike | None = None,
+            **options: Any) -> RunRecord:
     """Run a controller file on a fresh simulated SCARA: the paper's steps a) to f).
 
     Parameters
@@ -879,7 +949,7 @@ def execute(source, robot: Scara | None = None, gains: PDGains | None = None, *,
         (it is then downloaded first, as the paper's controller does).
     robot : Scara, optional
         Kinematics and limits (default ``Scara()``).
-    gains : PDGains, optional
+    gains : PDGains or (kp, kd), optional
         Per-joint PD gains; default :func:`default_gains`.
     dynamics : ScaraDynamics, optional
         The simulated robot; default ``ScaraDynamics(robot)``.
@@ -904,7 +974,7 @@ def execute(source, robot: Scara | None = None, gains: PDGains | None = None, *,
         acceleration limits (default 0.5).
     gravity_compensation : bool
         Add the quill's weight to the d3 torque (default False: plain PD).
-    faults : sequence of BlockedJoint
+    faults : BlockedJoint or sequence of BlockedJoint or (joint, at) pairs
         Fault injection: joints that seize, at times after the trajectory's start.
     settle_time : float
         How long the supervisor watches the stopped robot before it ends the run, s.
@@ -926,6 +996,9 @@ def execute(source, robot: Scara | None = None, gains: PDGains | None = None, *,
         robot's limits): nothing was installed and nothing moved.
     scara_lab.transfer.TransferError
         The TFTP download failed.
+    ValueError
+        A bad argument, named in the message (checked before anything is
+        read or moved).
 
     Examples
     --------

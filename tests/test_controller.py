@@ -448,3 +448,72 @@ def test_plot_tracking_draws_tracking_and_following_error(tmp_path):
     with pytest.raises(ValueError, match="joints"):
         plot_tracking(run, joints=(5,))
     plt.close("all")
+
+
+# ---------------------------------------------------------------------- bad arguments, named
+@pytest.mark.parametrize("kwargs, match", [
+    ({"gains": "abc"}, r"`gains` must be a PDGains or a pair \(kp, kd\)"),
+    ({"gains": 5}, r"`gains` must be a PDGains or a pair"),
+    ({"approach_fraction": "x"}, "`approach_fraction` must be a number"),
+    ({"velocity_tolerance": None}, "`velocity_tolerance` must be a number, got None"),
+    ({"velocity_tolerance": -0.1}, "`velocity_tolerance` must not be negative"),
+    ({"settle_time": "1"}, "`settle_time` must be a number"),
+    ({"settle_time": math.inf}, "`settle_time` must be a finite number"),
+    ({"supervisor_period": 0}, "`supervisor_period` must be a positive whole number"),
+    ({"supervisor_period": 2.5}, "`supervisor_period` must be a positive whole number"),
+    ({"faults": 3}, "`faults` must be a sequence of BlockedJoint"),
+    ({"faults": [3]}, r"`faults\[0\]` must be a BlockedJoint"),
+    ({"faults": [(1.0, 0.1)]}, r"`faults\[0\]`: `joint` must be a joint index 0..3"),
+    ({"faults": [(1, "x")]}, r"`faults\[0\]`: `at` must be a number"),
+    ({"dynamics": "x"}, "`dynamics` must be a scara_lab.ScaraDynamics"),
+    ({"robot": "x"}, "`robot` must be a scara_lab.Scara"),
+])
+def test_bad_arguments_are_named_before_anything_moves(tmp_path, kwargs, match):
+    # Regression: these raised TypeError, AttributeError or OverflowError from deep inside.
+    with pytest.raises(ValueError, match=match):
+        execute(write(tmp_path, VIRTUAL, "coefficient"), **kwargs)
+
+
+def test_one_fault_and_a_gains_pair_are_accepted(tmp_path):
+    path = write(tmp_path, VIRTUAL, "coefficient")
+    g = default_gains()
+    run = execute(path, q_initial=Q[0], gains=(g.kp, g.kd), faults=BlockedJoint(1, 0.5))
+    assert run.fault is not None and "theta2" in run.fault.message
+    assert run.gains == g
+
+
+@pytest.mark.parametrize("source, match", [
+    (("127.0.0.1", "x", "a.coef"), r"port of the TFTP `source` must be an integer in 1..65535"),
+    (("127.0.0.1", 0, "a.coef"), r"port of the TFTP `source`"),
+    (("127.0.0.1", True, "a.coef"), r"port of the TFTP `source`"),
+    ((None, 69, "a.coef"), r"host of the TFTP `source` must be a non-empty string"),
+    (("127.0.0.1", 69, ""), r"file name of the TFTP `source`"),
+])
+def test_bad_tftp_tuples_are_named(source, match):
+    with pytest.raises(ValueError, match=match):
+        execute(source)
+
+
+def test_missing_download_dir_is_named_before_any_transfer(tmp_path):
+    # Regression: a missing folder became the downloaded file's name.
+    cabinet = RobotController()
+    with pytest.raises(ValueError, match="`download_dir` must be an existing folder"):
+        cabinet.execute(("127.0.0.1", 9, "a.coef"), download_dir=tmp_path / "nope")
+    assert not (tmp_path / "nope").exists() and cabinet.simulator.steps == 0
+
+
+def test_bad_helper_arguments_are_named():
+    with pytest.raises(ValueError, match="`bandwidth` must be a number"):
+        default_gains(bandwidth="fast")
+    with pytest.raises(ValueError, match="`damping` must be a number, got None"):
+        default_gains(damping=None)
+    with pytest.raises(ValueError, match="`dynamics` must be a scara_lab.ScaraDynamics"):
+        default_gains("robot")
+    with pytest.raises(ValueError, match="`factor` must not be negative"):
+        default_gains().scaled(-1)
+    with pytest.raises(ValueError, match="`factor` must be a number"):
+        default_gains().scaled("x")
+    with pytest.raises(ValueError, match="`robot` must be a scara_lab.Scara"):
+        home_position("scara")
+    with pytest.raises(ValueError, match="`kp` must be an array of real numbers, got None"):
+        PDGains(None, (1, 1, 1, 1))
