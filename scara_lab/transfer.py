@@ -45,7 +45,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
+import numpy as np
 import tftpy
+
+from ._validate import as_scalar
 
 __all__ = ["TransferError", "TftpService", "serve", "fetch", "parse_address"]
 
@@ -137,6 +140,30 @@ def _wake(host: str, port: int) -> None:
         s.sendto(b"\0", (host, port))
 
 
+def _check_common(host: object, port: object, lowest_port: int, timeout: object,
+                  retries: object) -> tuple[str, int, float, int]:
+    """The arguments :func:`serve` and :func:`fetch` share, checked and named."""
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"`host` must be a non-empty string (an address such as "
+                         f"'127.0.0.1' or a host name), got {host!r}")
+    if isinstance(port, (bool, np.bool_)) or not isinstance(port, (int, np.integer)) \
+            or not lowest_port <= port <= 65535:
+        any_port = " (0: any free port)" if lowest_port == 0 else ""
+        raise ValueError(f"`port` must be an integer in {lowest_port}..65535{any_port}, "
+                         f"got {port!r}")
+    timeout = as_scalar("timeout", timeout, positive=True, unit="s")
+    if isinstance(retries, (bool, np.bool_)) or not isinstance(retries, (int, np.integer)) \
+            or retries < 1:
+        raise ValueError(f"`retries` must be a positive integer, got {retries!r}")
+    return host, int(port), timeout, int(retries)
+
+
+def _as_path(name: str, value: object) -> Path:
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise ValueError(f"`{name}` must be a path (str or os.PathLike), got {value!r}")
+    return Path(value)
+
+
 def _resolve_inside(folder: Path, requested: str) -> Path | None:
     """The regular file ``requested`` names inside ``folder``, or None.
 
@@ -194,7 +221,8 @@ def serve(
     Raises
     ------
     ValueError
-        ``folder`` is not an existing folder, or a bad ``port``/``timeout``.
+        ``folder`` is not an existing folder, or a bad ``host``, ``port``,
+        ``timeout`` or ``retries``.
     OSError
         The port cannot be bound (in use, not allowed).
 
@@ -206,16 +234,11 @@ def serve(
     try to open a directory).  Uploads are refused with TFTP's "access
     violation".
     """
-    root = Path(folder)
+    root = _as_path("folder", folder)
     if not root.is_dir():
         raise ValueError(f"`folder` must be an existing folder to serve, got {str(folder)!r}")
     root = root.resolve()
-    if not isinstance(port, int) or not 0 <= port <= 65535:
-        raise ValueError(f"`port` must be an integer in 0..65535 (0: any free port), got {port!r}")
-    if not timeout > 0:
-        raise ValueError(f"`timeout` must be a positive number of seconds, got {timeout!r}")
-    if not isinstance(retries, int) or retries < 1:
-        raise ValueError(f"`retries` must be a positive integer, got {retries!r}")
+    host, port, timeout, retries = _check_common(host, port, 0, timeout, retries)
 
     def open_requested(name: str, raddress: str | None = None, rport: int | None = None):
         path = _resolve_inside(root, name)
@@ -325,13 +348,10 @@ def fetch(
     """
     if not isinstance(filename, str) or not filename:
         raise ValueError(f"`filename` must be a non-empty string, got {filename!r}")
-    if not isinstance(port, int) or not 0 < port <= 65535:
-        raise ValueError(f"`port` must be an integer in 1..65535, got {port!r}")
-    if not timeout > 0:
-        raise ValueError(f"`timeout` must be a positive number of seconds, got {timeout!r}")
-    if not isinstance(retries, int) or retries < 1:
-        raise ValueError(f"`retries` must be a positive integer, got {retries!r}")
-    target = Path(dest)
+    host, port, timeout, retries = _check_common(host, port, 1, timeout, retries)
+    if timeout > 3600:        # tftpy adds it to the clock; an absurd one overflows time_t
+        raise ValueError(f"`timeout` must be at most 3600 s per packet, got {timeout:g} s")
+    target = _as_path("dest", dest)
     if target.is_dir():
         target = target / Path(filename.replace("\\", "/")).name
     if not target.parent.is_dir():

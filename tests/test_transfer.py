@@ -12,6 +12,7 @@ import struct
 import subprocess
 import threading
 
+import numpy as np
 import pytest
 import tftpy
 
@@ -242,3 +243,42 @@ def test_parse_address(address, expected):
 def test_parse_address_refuses(address):
     with pytest.raises(ValueError, match="TFTP address"):
         parse_address(address)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"timeout": "1"}, "`timeout` must be a number"),
+    ({"timeout": float("inf")}, "`timeout` must be a finite number"),
+    ({"timeout": 1e9}, "`timeout` must be at most 3600 s"),
+    ({"retries": 0}, "`retries` must be a positive integer"),
+    ({"host": None}, "`host` must be a non-empty string"),
+    ({"host": ""}, "`host` must be a non-empty string"),
+    ({"port": "69"}, r"`port` must be an integer in 1..65535"),
+    ({"port": True}, r"`port` must be an integer in 1..65535"),
+    ({"dest": None}, r"`dest` must be a path"),
+])
+def test_bad_fetch_arguments_are_named_before_any_packet(tmp_path, kwargs, match):
+    # Regression: these raised TypeError or OverflowError from inside tftpy,
+    # and an empty host waited for a timeout.
+    args = {"host": HOST, "port": 6969, "filename": "a", "dest": tmp_path / "x"} | kwargs
+    with pytest.raises(ValueError, match=match):
+        fetch(**args)
+    assert leftovers(tmp_path) == []
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"timeout": "x"}, "`timeout` must be a number"),
+    ({"host": 5}, "`host` must be a non-empty string"),
+    ({"folder": None}, r"`folder` must be a path"),
+    ({"retries": 1.5}, "`retries` must be a positive integer"),
+])
+def test_bad_serve_arguments_are_named(folder, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        with serve(**({"folder": folder} | kwargs)):
+            pass
+
+
+def test_numpy_integer_ports_are_ports(folder, tmp_path):
+    (folder / "n.ref").write_bytes(b"1 2 3\n")
+    with serve(folder, port=np.int64(0)) as server:
+        out = fetch(HOST, np.int32(server.port), "n.ref", tmp_path / "n.ref")
+    assert out.read_bytes() == b"1 2 3\n"
