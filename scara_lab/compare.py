@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_finite_array, as_path_values, as_times
+from ._validate import as_finite_array, as_path_values, as_per_joint, as_scalar, as_times
 from .path import example_path, joint_path
 from .robot import JOINT_NAMES, Scara
 from .splines import Trajectory, natural_spline, virtual_point_spline
@@ -168,6 +168,8 @@ class ComparisonModel:
         samples: int = DEFAULT_SAMPLES,
     ) -> None:
         self.robot = Scara() if robot is None else robot
+        if not isinstance(self.robot, Scara):
+            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(self.robot).__name__}")
         if t is None and q is None:
             path = example_path()
             t, q = path.t, joint_path(path.t, path.poses, self.robot)
@@ -180,14 +182,12 @@ class ComparisonModel:
         self._t = t.copy()
         self._q = q.copy()
         self._joint = _check_joint(joint)
-        self._ends = {name: np.broadcast_to(as_finite_array(name, v), (4,)).astype(float)
+        self._ends = {name: as_per_joint(name, v, (4,))
                       for name, v in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))}
         if virtual_fractions is None:
             virtual_fractions = (0.5, 0.5) if t.size > 2 else (1.0 / 3.0, 2.0 / 3.0)
         self._fractions = _check_fractions(virtual_fractions, t.size)
-        if int(samples) < 2:
-            raise ValueError(f"`samples` must be at least 2, got {samples}")
-        self.samples = int(samples)
+        self.samples = check_samples(samples)
         self._revision = 0
         self._result = self._compute(self._t, self._q, self._fractions)
 
@@ -250,7 +250,7 @@ class ComparisonModel:
         """
         i = self._check_index(i)
         t = self._t.copy()
-        t[i] = float(as_finite_array(f"t[{i}]", value, ndim=0))
+        t[i] = as_scalar(f"t[{i}]", value)
         t = as_times("t", t)
         return self._recompute(t=t)
 
@@ -266,7 +266,7 @@ class ComparisonModel:
         i = self._check_index(i)
         j = self._joint if joint is None else _check_joint(joint)
         q = self._q.copy()
-        q[i, j] = float(as_finite_array(f"q[{i}, {j}]", value, ndim=0))
+        q[i, j] = as_scalar(f"q[{i}, {j}]", value)
         return self._recompute(q=q)
 
     def set_end_conditions(self, v0: float | None = None, vf: float | None = None,
@@ -280,7 +280,7 @@ class ComparisonModel:
         new = {k: v.copy() for k, v in self._ends.items()}
         for name, value in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af)):
             if value is not None:
-                new[name][j] = float(as_finite_array(name, value, ndim=0))
+                new[name][j] = as_scalar(name, value)
         return self._recompute(ends=new)
 
     def set_virtual_fractions(self, fa: float | None = None,
@@ -375,6 +375,14 @@ def _eval_cubic(x: np.ndarray, c: np.ndarray, grid: np.ndarray
 def _virtual_times(t: np.ndarray, fractions: tuple[float, float]) -> np.ndarray:
     fa, fb = fractions
     return np.array([t[0] + fa * (t[1] - t[0]), t[-2] + fb * (t[-1] - t[-2])])
+
+
+def check_samples(samples: Any) -> int:
+    """Samples per plotted curve: a whole number, at least 2 (shared with the teach-in)."""
+    if isinstance(samples, (bool, np.bool_)) or not isinstance(samples, (int, np.integer)) \
+            or samples < 2:
+        raise ValueError(f"`samples` must be a whole number of at least 2, got {samples!r}")
+    return int(samples)
 
 
 def _check_joint(joint: Any) -> int:

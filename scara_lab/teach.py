@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_finite_array
+from ._validate import as_scalar
+from .compare import check_samples
 from .path import PathPoints, example_path, joint_path
 from .robot import Elbow, Scara
 from .splines import Trajectory, natural_spline, virtual_point_spline
@@ -133,15 +134,15 @@ class TeachInModel:
                  elbow: Elbow = "right", method: str = "virtual",
                  samples: int = DEFAULT_SAMPLES) -> None:
         self.robot = Scara() if robot is None else robot
+        if not isinstance(self.robot, Scara):
+            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(self.robot).__name__}")
         points = example_path() if points is None else points
         if not isinstance(points, PathPoints):
             raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
         self._initial = (points.t.copy(), points.poses.copy())
         self._method = _check_method(method)
         self._elbow = _check_elbow(elbow)
-        if int(samples) < 2:
-            raise ValueError(f"`samples` must be at least 2, got {samples}")
-        self.samples = int(samples)
+        self.samples = check_samples(samples)
         self._revision = 0
         self._selected: int | None = None
         self._t, self._poses = self._initial[0].copy(), self._initial[1].copy()
@@ -252,15 +253,15 @@ class TeachInModel:
 
     def move_point(self, i: int, x: float, y: float) -> None:
         """Move point ``i`` in the xy plane (a drag in Figure 2, left)."""
-        self.set_pose(i, x=x, y=y)
+        self.set_pose(i, x=_scalar("x", x), y=_scalar("y", y))
 
     def set_z(self, i: int, z: float) -> None:
         """Set the height of point ``i``, in m."""
-        self.set_pose(i, z=z)
+        self.set_pose(i, z=_scalar("z", z))
 
     def set_orientation(self, i: int, phi: float) -> None:
         """Set the tool angle φ of point ``i``, in rad."""
-        self.set_pose(i, phi=phi)
+        self.set_pose(i, phi=_scalar("phi", phi))
 
     def set_pose(self, i: int, x: float | None = None, y: float | None = None,
                  z: float | None = None, phi: float | None = None) -> None:
@@ -347,6 +348,8 @@ class TeachInModel:
     # ------------------------------------------------------------------ hit tests
     def nearest_point(self, x: float, y: float, radius: float) -> int | None:
         """The point nearest to ``(x, y)`` in the plane within ``radius`` m, or None."""
+        x, y = _scalar("x", x), _scalar("y", y)
+        radius = as_scalar("radius", radius, nonnegative=True, unit="m")
         d = np.hypot(self._poses[:, 0] - x, self._poses[:, 1] - y)
         i = int(np.argmin(d))
         return i if d[i] <= radius else None
@@ -354,6 +357,9 @@ class TeachInModel:
     def nearest_point_tz(self, t: float, z: float, t_radius: float,
                          z_radius: float) -> int | None:
         """The point nearest to ``(t, z)`` in the z panel, within an ellipse of the given radii."""
+        t, z = _scalar("t", t), _scalar("z", z)
+        t_radius = as_scalar("t_radius", t_radius, positive=True, unit="s")
+        z_radius = as_scalar("z_radius", z_radius, positive=True, unit="m")
         d = np.hypot((self._t - t) / t_radius, (self._poses[:, 2] - z) / z_radius)
         i = int(np.argmin(d))
         return i if d[i] <= 1.0 else None
@@ -416,7 +422,7 @@ class TeachInModel:
 
 
 def _scalar(name: str, value: Any) -> float:
-    return float(as_finite_array(name, value, ndim=0))
+    return as_scalar(name, value)
 
 
 def _check_method(method: Any) -> str:

@@ -164,6 +164,13 @@ def test_revision_counts_recomputes(model):
     (dict(t=[0.0, 1.0], q=np.zeros((3, 4))), "one row per time"),
     (dict(t=[1.0, 0.0], q=np.zeros((2, 4))), "strictly increasing"),
     (dict(samples=1), "samples"),
+    # Regressions: an AttributeError deep in the IK, numpy's broadcast message,
+    # int()'s message, and 2.7 samples silently truncated to 2.
+    (dict(robot="scara"), "`robot` must be a scara_lab.Scara"),
+    (dict(v0=[1.0, 2.0]), r"`v0` must be a scalar or have one value per joint \(shape \(4,\)\)"),
+    (dict(samples="many"), "`samples` must be a whole number of at least 2"),
+    (dict(samples=None), "`samples` must be a whole number"),
+    (dict(samples=2.7), "`samples` must be a whole number"),
 ])
 def test_bad_construction(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -174,3 +181,16 @@ def test_bad_construction(kwargs, match):
 def test_bad_index(model, i):
     with pytest.raises(ValueError, match="point index"):
         model.set_position(i, 0.0)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda m: m.set_time(1, "soon"), r"`t\[1\]` must be a number, got 'soon'"),
+    (lambda m: m.set_position(0, np.nan), r"`q\[0, 0\]` must be a finite number, got nan"),
+    (lambda m: m.set_end_conditions(v0="x"), "`v0` must be a number"),
+    (lambda m: m.set_end_conditions(vf=[1.0, 2.0]), "`vf` must be one number"),
+])
+def test_bad_edits_are_named_and_keep_the_state(model, call, match):
+    before = model.result.revision
+    with pytest.raises(ValueError, match=match):
+        call(model)
+    assert model.result.revision == before

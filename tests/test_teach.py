@@ -215,6 +215,14 @@ def test_reset(model):
     (lambda m: m.move_point(True, 0.3, 0.1), "integer"),
     (lambda m: m.add_point(np.nan, 0.1), "`x`"),
     (lambda m: m.select(-1), "out of range"),
+    (lambda m: m.add_point("left", 0.1), "`x` must be a number, got 'left'"),
+    (lambda m: m.set_orientation(1, None), "`phi` must be a number, got None"),
+    (lambda m: m.set_z(1, "up"), "`z` must be a number"),
+    (lambda m: m.move_point(1, 0.3, None), "`y` must be a number, got None"),
+    # Regression: numpy's UFuncTypeError for a string coordinate.
+    (lambda m: m.nearest_point("a", 0.0, 0.02), "`x` must be a number"),
+    (lambda m: m.nearest_point(0.0, 0.0, -1.0), "`radius` must not be negative"),
+    (lambda m: m.nearest_point_tz(1.0, 0.1, 0.0, 0.01), "`t_radius` must be positive"),
 ])
 def test_bad_input(model, call, match):
     with pytest.raises(ValueError, match=match):
@@ -226,3 +234,7 @@ def test_bad_construction():
         TeachInModel(points=[[0, 0, 0, 0]])
     with pytest.raises(ValueError, match="samples"):
         TeachInModel(samples=0)
+    with pytest.raises(ValueError, match="`samples` must be a whole number"):
+        TeachInModel(samples="many")
+    with pytest.raises(ValueError, match="`robot` must be a scara_lab.Scara"):
+        TeachInModel(robot="scara")
