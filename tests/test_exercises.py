@@ -599,3 +599,19 @@ def test_ik_that_refuses_the_edge_of_the_workspace_is_told_why():
     result = ex.check_ik(strict, quiet=True, raise_on_fail=False)
     assert result.points == result.max_points - 1
     assert "edge of the workspace" in result.message and "rounding" in result.message
+
+
+def test_release_into_a_file_is_refused(tmp_path, capsys):
+    # Regression: FileExistsError from mkdir, with a traceback, on the command line.
+    target = tmp_path / "notes.txt"
+    target.write_text("mine")
+    assert main(["release", "--out", str(target)]) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert target.read_text() == "mine"
+
+
+@pytest.mark.parametrize("name", list(ex.EXERCISES))
+@pytest.mark.parametrize("seed", ["x", -1, 1.5, True])
+def test_a_bad_seed_is_named(name, seed):
+    with pytest.raises(ValueError, match="`seed` must be a non-negative integer"):
+        checker(name)(lambda *a, **k: None, seed=seed, quiet=True, raise_on_fail=False)

@@ -257,3 +257,29 @@ def test_command_line_grade(tmp_path, capsys):
     assert out.read_text(encoding="utf-8").startswith("notebook,exercise,points,max_points,message")
     assert main(["grade", str(tmp_path / "missing")]) == 2
     assert main(["grade", str(tmp_path / "subs"), "--timeout", "0"]) == 2
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"timeout": "long"}, "`timeout` must be a number"),
+    ({"cell_timeout": 0}, "`cell_timeout` must be positive"),
+    ({"jobs": 2.5}, "`jobs` must be a whole number of at least 1"),
+    ({"jobs": 0}, "`jobs` must be a whole number"),
+])
+def test_bad_limits_are_named_before_any_notebook_runs(tmp_path, kwargs, match):
+    _write(_instructor(SHEET1), tmp_path / f"{SHEET1}.ipynb")
+    lines = []
+    with pytest.raises(ValueError, match=match):
+        grade(tmp_path, tmp_path / "grades.csv", log=lines.append, **kwargs)
+    assert lines == [] and not (tmp_path / "grades.csv").exists()
+
+
+def test_an_out_that_is_a_folder_is_refused_before_grading(tmp_path, capsys):
+    # Regression: the whole folder was graded, then writing the CSV raised IsADirectoryError.
+    _write(_instructor(SHEET1), tmp_path / "subs" / f"{SHEET1}.ipynb")
+    (tmp_path / "out").mkdir()
+    lines = []
+    with pytest.raises(ValueError, match="`out` .* is a folder"):
+        grade(tmp_path / "subs", tmp_path / "out", log=lines.append)
+    assert lines == []
+    assert main(["grade", str(tmp_path / "subs"), "--out", str(tmp_path / "out")]) == 2
+    assert "is a folder" in capsys.readouterr().err

@@ -30,7 +30,7 @@ from ..point_to_point import trapezoidal
 from ..robot import JOINT_NAMES, JOINT_UNITS, Scara
 from ..splines import virtual_point_spline
 from ..timing import scale_to_limits
-from ._framework import Case, CheckResult, Mismatch, Part, _finish, fmt, run_check
+from ._framework import Case, CheckResult, Mismatch, Part, _finish, case_rng, fmt, run_check
 
 __all__ = ["check_tune_gains", "DAMPING_RANGE"]
 
@@ -203,8 +203,7 @@ def check_tune_gains(tune_gains: Callable, *, seed: int | None = None, quiet: bo
     """
     folder = Path(tempfile.mkdtemp(prefix="scara_check_gains_"))
     try:
-        parts = _parts(np.random.default_rng(SEED_GAINS if seed is None else seed),
-                       _trajectories(folder))
+        parts = _parts(case_rng(seed, SEED_GAINS), _trajectories(folder))
         result = run_check("tune_gains", tune_gains, parts, _compare, quiet=True,
                            raise_on_fail=False)
     finally:

@@ -24,7 +24,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..splines import natural_spline
-from ._framework import Case, CheckResult, Mismatch, Part, _finish, fmt, run_check
+from ._framework import Case, CheckResult, Mismatch, Part, _finish, case_rng, fmt, run_check
 
 __all__ = ["check_verify_reference_file"]
 
@@ -231,7 +231,7 @@ def check_verify_reference_file(verify_reference_file: Callable, *, seed: int | 
         5 points: intact files, the header, a line cut or short of a
         number, a line lost or doubled, a changed digit.
     """
-    files = _Files(np.random.default_rng(SEED_FILES if seed is None else seed))
+    files = _Files(case_rng(seed, SEED_FILES))
     keep = False
     try:
         result = run_check("verify_reference_file", verify_reference_file, _parts(files),

@@ -19,7 +19,8 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["CheckResult", "ExerciseFailed", "Case", "Part", "Mismatch", "run_check", "fmt"]
+__all__ = ["CheckResult", "ExerciseFailed", "Case", "Part", "Mismatch", "run_check", "fmt",
+           "case_rng"]
 
 PASS_MARK = "✔"
 FAIL_MARK = "✘"
@@ -181,6 +182,22 @@ def _call_text(name: str, kwargs: dict[str, Any]) -> str:
 
 def _indent(text: str, prefix: str) -> str:
     return textwrap.indent(text, prefix)
+
+
+def case_rng(seed: Any, default: int) -> np.random.Generator:
+    """The generator of a checker's random cases: ``default`` unless ``seed`` is given.
+
+    Raises
+    ------
+    ValueError
+        ``seed`` is not None nor a non-negative integer.
+    """
+    if seed is None:
+        seed = default
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"`seed` must be a non-negative integer (or None for the usual cases), "
+                         f"got {seed!r}")
+    return np.random.default_rng(int(seed))
 
 
 def run_check(

@@ -15,7 +15,8 @@ import numpy as np
 
 from ..point_to_point import trapezoidal
 from ..robot import Scara
-from ._framework import Case, CheckResult, Mismatch, Part, as_numbers, close, fmt, run_check
+from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
+                         run_check)
 
 __all__ = ["check_ik", "check_move_duration"]
 
@@ -195,8 +196,15 @@ def check_ik(ik: Callable, *, seed: int | None = None, quiet: bool = False,
     CheckResult
         7 points: 3 for the right elbow, 2 for the left, 1 for the
         workspace's edge, 1 for refusing unreachable points.
+
+    Raises
+    ------
+    ExerciseFailed
+        With ``raise_on_fail``, when a part fails (the message is the tutor's).
+    ValueError
+        ``seed`` is not a non-negative integer.
     """
-    rng = np.random.default_rng(SEED_IK if seed is None else seed)
+    rng = case_rng(seed, SEED_IK)
     return run_check("ik", ik, _ik_parts(rng), _compare_ik, quiet=quiet,
                      raise_on_fail=raise_on_fail)
 
@@ -314,6 +322,6 @@ def check_move_duration(move_duration: Callable, *, seed: int | None = None,
     CheckResult
         6 points: long moves, short (triangular) moves, mixed moves.
     """
-    rng = np.random.default_rng(SEED_MOVE if seed is None else seed)
+    rng = case_rng(seed, SEED_MOVE)
     return run_check("move_duration", move_duration, _move_parts(rng), _compare_move,
                      quiet=quiet, raise_on_fail=raise_on_fail)

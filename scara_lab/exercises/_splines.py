@@ -22,7 +22,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from ..splines import natural_spline, virtual_point_spline
-from ._framework import Case, CheckResult, Mismatch, Part, as_numbers, close, fmt, run_check
+from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
+                         run_check)
 
 __all__ = ["check_natural_accelerations", "check_virtual_system", "check_virtual_positions",
            "virtual_system_reference"]
@@ -147,7 +148,7 @@ def check_natural_accelerations(natural_accelerations: Callable, *, seed: int | 
     CheckResult
         4 points: equally spaced times, unequal intervals, n = 2 and 3.
     """
-    rng = np.random.default_rng(SEED_NATURAL if seed is None else seed)
+    rng = case_rng(seed, SEED_NATURAL)
     return run_check("natural_accelerations", natural_accelerations, _natural_parts(rng),
                      _compare_natural, quiet=quiet, raise_on_fail=raise_on_fail)
 
@@ -407,7 +408,7 @@ def check_virtual_system(virtual_system: Callable, *, seed: int | None = None,
     CheckResult
         5 points: rest to rest, general end conditions, n = 3, n = 2.
     """
-    rng = np.random.default_rng(SEED_SYSTEM if seed is None else seed)
+    rng = case_rng(seed, SEED_SYSTEM)
     return run_check("virtual_system", virtual_system, _system_parts(rng), _compare_system,
                      quiet=quiet, raise_on_fail=raise_on_fail)
 
@@ -497,6 +498,6 @@ def check_virtual_positions(virtual_positions: Callable, *, seed: int | None = N
     CheckResult
         4 points: rest to rest, end velocities, end velocities and accelerations.
     """
-    rng = np.random.default_rng(SEED_POSITIONS if seed is None else seed)
+    rng = case_rng(seed, SEED_POSITIONS)
     return run_check("virtual_positions", virtual_positions, _positions_parts(rng),
                      _compare_positions, quiet=quiet, raise_on_fail=raise_on_fail)

@@ -45,6 +45,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
+from .._validate import as_scalar
 from ._registry import EXERCISES, exercises_in
 
 __all__ = ["COLUMNS", "NotebookGrade", "grade", "grade_notebook", "expected_exercises",
@@ -402,16 +405,20 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
     Raises
     ------
     ValueError
-        ``folder`` is not a folder, or a limit is not positive.
+        ``folder`` is not a folder, ``out`` is a folder, or a limit is not
+        positive (all checked before any notebook runs).
     """
     root = Path(folder)
     if not root.is_dir():
         raise ValueError(f"`folder` {root} is not a folder of notebooks")
-    for name, value in (("timeout", timeout), ("cell_timeout", cell_timeout)):
-        if not value > 0:
-            raise ValueError(f"`{name}` must be a positive number of seconds, got {value!r}")
-    if int(jobs) < 1:
-        raise ValueError(f"`jobs` must be at least 1, got {jobs!r}")
+    if out is not None and Path(out).is_dir():
+        raise ValueError(f"`out` {out} is a folder; give the CSV file to write, e.g. "
+                         f"{Path(out) / 'grades.csv'}")
+    timeout = as_scalar("timeout", timeout, positive=True, unit="s")
+    cell_timeout = as_scalar("cell_timeout", cell_timeout, positive=True, unit="s")
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ValueError(f"`jobs` must be a whole number of at least 1, got {jobs!r}")
+    jobs = int(jobs)
     say = log or (lambda _line: None)
     paths = _submissions(root)
     t0 = time.monotonic()

@@ -32,7 +32,7 @@ import os
 import re
 import tempfile
 from pathlib import Path
-from typing import Iterable
+from typing import Callable, Iterable
 
 import nbformat
 
@@ -197,7 +197,7 @@ def _write_atomically(path: Path, text: str) -> None:
 
 
 def release(out: str | os.PathLike, source: str | os.PathLike | None = None,
-            log=print) -> list[Path]:
+            log: Callable[[str], None] = print) -> list[Path]:
     """Write the student version of every instructor notebook in ``source`` to ``out``.
 
     Parameters
@@ -217,7 +217,8 @@ def release(out: str | os.PathLike, source: str | os.PathLike | None = None,
     Raises
     ------
     ReleaseError
-        See :func:`student_version`; also a missing or empty source folder.
+        See :func:`student_version`; also a missing or empty source folder,
+        or an ``out`` that is a file.
     """
     src = Path(source) if source is not None else default_source()
     if not src.is_dir():
@@ -226,6 +227,8 @@ def release(out: str | os.PathLike, source: str | os.PathLike | None = None,
     if not paths:
         raise ReleaseError(f"`source` {src} holds no .ipynb files")
     dest = Path(out)
+    if dest.exists() and not dest.is_dir():
+        raise ReleaseError(f"`out` {dest} is a file; give a folder for the student versions")
     if dest.resolve() == src.resolve():
         raise ReleaseError("`out` must differ from the instructor folder: release would "
                            "overwrite the solutions")
