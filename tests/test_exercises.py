@@ -615,3 +615,11 @@ def test_release_into_a_file_is_refused(tmp_path, capsys):
 def test_a_bad_seed_is_named(name, seed):
     with pytest.raises(ValueError, match="`seed` must be a non-negative integer"):
         checker(name)(lambda *a, **k: None, seed=seed, quiet=True, raise_on_fail=False)
+
+
+def test_the_checkers_module_offers_no_ready_made_answer():
+    # Regression: `scara_lab.exercises.virtual_system_reference` had the exercise's own
+    # signature and returned its A and b: one tab-completion away from full marks.
+    public = {n for n in dir(ex) if not n.startswith("_")}
+    for name in ex.EXERCISES:
+        assert not [p for p in public if p.startswith(name)], (name, public)

@@ -40,8 +40,7 @@ from ._files import check_verify_reference_file
 from ._framework import CheckResult, ExerciseFailed
 from ._kinematics import check_ik, check_move_duration
 from ._registry import EXERCISES, NOTEBOOKS, Exercise
-from ._splines import (check_natural_accelerations, check_virtual_positions,
-                       check_virtual_system, virtual_system_reference)
+from ._splines import check_natural_accelerations, check_virtual_positions, check_virtual_system
 
 __all__ = [
     "CheckResult",
@@ -56,5 +55,4 @@ __all__ = [
     "check_virtual_positions",
     "check_verify_reference_file",
     "check_tune_gains",
-    "virtual_system_reference",
 ]
