@@ -32,7 +32,7 @@ from . import files
 from .path import example_path, joint_path
 from .plan import METHODS, plan_trajectory, read_path_csv, tool_to_joint_velocity
 from .robot import Scara, UnreachableError
-from .timing import check_limits, scale_to_limits
+from .timing import check_limits, sample_times, scale_to_limits
 
 PROG = "python -m scara_lab"
 
@@ -149,7 +149,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                                      bare=args.bare, robot=robot)
     coef = files.write_coefficient_file(args.out / COEFFICIENT_NAME, traj, bare=args.bare,
                                         robot=robot)
-    rows = _count_lines(ref, args.bare)
+    rows = sample_times(traj, args.dt).size
     segments = traj.c.shape[1]
     print(f"planned {points.t.size} path points from {source}: {args.method} method, "
           f"elbow {args.elbow}")
@@ -180,11 +180,6 @@ def _line_of_point(csv_path: Path, message: str) -> str:
         lines = [i + 1 for i, row in enumerate(csv.reader(f)) if any(c.strip() for c in row)]
     i = int(mo.group(1)) + 1                 # skip the header row
     return f", line {lines[i]}" if i < len(lines) else ""
-
-
-def _count_lines(path: Path, bare: bool) -> int:
-    with open(path, "rb") as f:
-        return sum(1 for line in f if bare or not line.startswith(b"#"))
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:

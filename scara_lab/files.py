@@ -124,7 +124,7 @@ class _Refusal(Exception):
 
 
 # ----------------------------------------------------------------------------- result
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class ReferenceData:
     """A verified reference file.
 
@@ -192,7 +192,6 @@ class _Layout:
         self.line_length = cols * (self.width + 1)  # fields joined by " ", then "\n"
         field_re = rf"[ -][0-9]\.[0-9]{{{digits}}}e[+-][0-9]{{2}}"
         self.field_re = re.compile(field_re.encode())
-        self.line_re = re.compile(rf"{field_re}(?: {field_re}){{{cols - 1}}}".encode())
         # Byte classes of a line, for a vectorised check: byte - base < span.
         base = np.zeros(self.line_length, np.uint8)
         span = np.ones(self.line_length, np.uint8)
@@ -855,7 +854,8 @@ _C_VEL = np.array([0.8, 1.0, 1.2])
 # Near the ends Δ⁴q sees a knot inside the first or last tick too weakly to be
 # a bound; a file with a header (its CRC guards the end lines) uses Δ³v only
 # there, a bare file assumes that its first and last tick hold no knot (its
-# writer checks that) and so can guard the end velocities too.
+# writer checks that) and so can guard the end velocities too (with a generous
+# 2.0, which costs little: away from knots Δ⁴q is only rounding noise).
 _C_POS = {False: np.array([np.inf, np.inf, 2.0, 1.2]), True: np.array([2.0, 2.0, 2.0, 1.2])}
 
 
