@@ -13,6 +13,8 @@ Each figure is an object that owns its artists and updates them in place
   resulting Cartesian path.
 * :class:`ComparisonPlot` — the natural and the virtual-point spline of one
   joint side by side (q, q̇, q̈), for notebook 05.
+* :func:`plot_tracking` — a controller run (section 4): references and
+  measured positions above the following error, for notebook 08.
 
 :func:`figure2`, :func:`figure3` and :func:`comparison_figure` build each one
 on a new figure (``plt.figure()``) or on a given one.  Layouts are fixed
@@ -22,7 +24,8 @@ re-run on every redraw.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+import math
+from typing import TYPE_CHECKING, Any, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -35,6 +38,9 @@ from .path import PathPoints, example_path
 from .robot import JOINT_UNITS, Scara
 from .splines import Trajectory
 
+if TYPE_CHECKING:                      # the controller is imported when a run is drawn
+    from .controller import RunRecord
+
 __all__ = [
     "WorkspacePlot",
     "ProfilesPlot",
@@ -42,6 +48,7 @@ __all__ = [
     "figure2",
     "figure3",
     "comparison_figure",
+    "plot_tracking",
     "JOINT_LABELS",
     "METHOD_COLORS",
 ]
@@ -587,3 +594,80 @@ def _comparison_axes(fig: Figure) -> np.ndarray:
                                          wspace=0.05, hspace=0.1))
     return axes
 
+
+
+# ---------------------------------------------------------------------- a controller run
+def plot_tracking(run: "RunRecord", ax: Sequence[Axes] | None = None,
+                  joints: Sequence[int] = (0, 1, 2, 3)) -> tuple[Axes, Axes]:
+    """Tracking (reference dashed, measured solid) and following error of a run.
+
+    Parameters
+    ----------
+    run : RunRecord
+        What :func:`scara_lab.controller.execute` returned.
+    ax : pair of matplotlib Axes, optional
+        Where to draw the tracking (first) and the following error (second);
+        default: a new figure with two stacked axes sharing the time axis.
+    joints : sequence of int
+        Which joints to draw.
+
+    Returns
+    -------
+    (Axes, Axes)
+        The tracking and following-error axes.
+
+    Raises
+    ------
+    ValueError
+        ``run`` is not a run record, ``ax`` not a pair of axes, or a joint
+        index outside 0..3.
+
+    Notes
+    -----
+    The following error is drawn in mrad for the revolute joints and mm
+    for the quill.  Dotted vertical lines mark the trajectory's start (after
+    the approach move) and the stop; a fault's time is drawn in red.
+    """
+    from .controller import RunRecord
+
+    if not isinstance(run, RunRecord):
+        raise ValueError(f"`run` must be a RunRecord from execute(), got {type(run).__name__}")
+    bad = [j for j in joints if isinstance(j, bool) or j not in (0, 1, 2, 3)]
+    if bad:
+        raise ValueError(f"`joints` must be joint indices 0..3, got {bad[0]!r}")
+    if ax is None:
+        fig = _new_figure(None, (8.0, 6.0))
+        ax = fig.subplots(2, 1, sharex=True)
+        fig.subplots_adjust(left=0.1, right=0.97, bottom=0.09, top=0.93, hspace=0.15)
+    try:
+        ax_q, ax_e = ax
+    except (TypeError, ValueError):
+        raise ValueError("`ax` must be a pair of Axes (tracking, following error)") from None
+    t = run.time
+    for j in joints:
+        c = f"C{j}"
+        ax_q.plot(t, run.q_ref[:, j], "--", color=c, lw=1.0)
+        ax_q.plot(t, run.q[:, j], "-", color=c, lw=1.2,
+                  label=f"{JOINT_LABELS[j]} [{JOINT_UNITS[j]}]")
+        unit = "mm" if JOINT_UNITS[j] == "m" else "mrad"
+        ax_e.plot(t, 1e3 * run.following_error[:, j], color=c, lw=1.0,
+                  label=f"{JOINT_LABELS[j]} [{unit}]")
+    ax_q.set_ylabel("joint position")
+    ax_q.set_title("tracking: reference (dashed) and measured (solid)"
+                   + ("" if run.completed else " — stopped by the supervisor"))
+    ax_q.legend(loc="best", fontsize="small")
+    ax_e.set_ylabel("following error  q_ref - q")
+    ax_e.set_xlabel("time [s]")
+    ax_e.axhline(0.0, color="0.6", lw=0.6)
+    ax_e.legend(loc="best", fontsize="small")
+    for a in (ax_q, ax_e):
+        if not math.isnan(run.trajectory_start):
+            a.axvline(run.trajectory_start, color="0.4", ls=":", lw=0.8)
+        if run.stopped_at is not None:
+            a.axvline(run.stopped_at, color="C3" if run.fault else "0.4", ls=":", lw=0.8)
+    if run.fault is not None:
+        ax_e.annotate(run.fault.message, (run.fault.time, 0.0), xytext=(4, 4),
+                      textcoords="offset points", color="C3", fontsize="small")
+    if np.isfinite(run.following_error).any():
+        ax_e.set_xlim(t[0], t[-1])
+    return ax_q, ax_e

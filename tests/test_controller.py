@@ -437,7 +437,7 @@ def test_plot_tracking_draws_tracking_and_following_error(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from scara_lab.plot_controller import plot_tracking
+    from scara_lab.plots import plot_tracking
 
     run = execute(write(tmp_path, VIRTUAL, "coefficient"), faults=[BlockedJoint(1, 0.5)])
     ax_q, ax_e = plot_tracking(run)

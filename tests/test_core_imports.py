@@ -6,7 +6,7 @@ import sys
 
 import scara_lab
 
-GUI_MODULES = {"scara_lab.plots", "scara_lab.widgets", "scara_lab.plot_controller"}
+GUI_MODULES = {"scara_lab.plots", "scara_lab.widgets"}
 
 
 def core_modules():
