@@ -44,6 +44,7 @@ from typing import Any, Literal, NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.interpolate import PPoly
 
 from . import files
 from ._validate import as_finite_array, as_scalar
@@ -256,10 +257,12 @@ class SampledReference:
 
     @property
     def start(self) -> np.ndarray:
+        """Joint positions of the first row (where the approach move must bring the arm)."""
         return np.array(self.positions[0])
 
     @property
     def end(self) -> np.ndarray:
+        """Joint positions of the last row."""
         return np.array(self.positions[-1])
 
     def at(self, k: int) -> tuple[list, list]:
@@ -267,6 +270,7 @@ class SampledReference:
         return self.positions[k], self.velocities[k]
 
     def describe(self) -> str:
+        """One line for the event log (step b)."""
         return f"{self.ticks} rows of references ({self.duration:.3f} s at 1 ms)"
 
 
@@ -281,7 +285,7 @@ class PolynomialReference:
     kind = "coefficient"
     __slots__ = ("trajectory", "breaks", "coefficients", "ticks", "duration", "_seg")
 
-    def __init__(self, traj) -> None:
+    def __init__(self, traj: PPoly) -> None:
         c = np.asarray(traj.c, dtype=float)
         if c.ndim != 3 or c.shape[2] != 4 or c.shape[0] > 4:
             raise ValueError(f"a coefficient trajectory must be cubic with 4 joints, "
@@ -299,10 +303,12 @@ class PolynomialReference:
 
     @property
     def start(self) -> np.ndarray:
+        """Joint positions at the first breakpoint."""
         return np.array([c[3] for c in self.coefficients[0]])
 
     @property
     def end(self) -> np.ndarray:
+        """Joint positions at the last tick (the end of the trajectory)."""
         return np.array(self.at(self.ticks - 1, rewind=True)[0])
 
     def at(self, k: int, rewind: bool = False) -> tuple[list, list]:
@@ -327,6 +333,7 @@ class PolynomialReference:
         return q, v
 
     def describe(self) -> str:
+        """One line for the event log (step b)."""
         return (f"cubic coefficients of {len(self.coefficients)} segments for 4 joints "
                 f"({self.duration:.3f} s), evaluated online every 1 ms")
 
@@ -357,7 +364,7 @@ class JointPD:
         """The every-event task's 'send': the references for this period."""
         self.q_ref, self.qd_ref = q, qd
 
-    def hold(self, q) -> None:
+    def hold(self, q: Sequence[float]) -> None:
         """Servo at the set-point ``q`` with zero velocity."""
         self.mode = "hold"
         self.q_ref, self.qd_ref = [float(x) for x in q], [0.0] * 4
@@ -390,6 +397,7 @@ class Task:
         self.installed_at: int | None = None
 
     def run(self, tick: int, scheduler: "Scheduler") -> None:    # pragma: no cover - abstract
+        """Do this period's work at ``tick``; log through ``scheduler.log``."""
         raise NotImplementedError
 
 
@@ -429,6 +437,7 @@ class EveryEvent(Task):
         return self.segments[self._i][0] if self._i < len(self.segments) else None
 
     def run(self, tick: int, scheduler: "Scheduler") -> None:
+        """Send this tick's position and velocity references to the joint controllers."""
         if self.finished:
             return
         name, src = self.segments[self._i]
@@ -514,6 +523,7 @@ class MainEvent(Task):
         return None
 
     def run(self, tick: int, scheduler: "Scheduler") -> None:
+        """Check the robot; on a fault or at the end stop it, then wait until it rests."""
         if self.stopped_at is None:
             problem = self.check()
             if problem is not None:
@@ -596,19 +606,23 @@ class Scheduler:
 
     @property
     def time(self) -> float:
+        """The scheduler's clock, s (ticks of :data:`CONTROL_PERIOD`)."""
         return self.tick * CONTROL_PERIOD
 
     def log(self, kind: str, message: str) -> Event:
+        """Append an :class:`Event` at the current time to the run's log, and return it."""
         event = Event(round(self.time, 9), kind, message)
         self.events.append(event)
         return event
 
     def install(self, task: Task) -> None:
+        """Install ``task``: it runs from this tick on, every ``task.period`` ticks."""
         task.installed_at = self.tick
         self.tasks.append(task)
         self.tasks.sort(key=lambda t: t.priority)
 
     def uninstall(self, task: Task) -> None:
+        """Remove ``task``; it does not run again (the run ends when none is left)."""
         if task in self.tasks:
             self.tasks.remove(task)
             task.installed_at = None
@@ -651,6 +665,7 @@ class Scheduler:
                                   f"installed")
 
     def arrays(self) -> dict[str, np.ndarray]:
+        """The tick-by-tick record as arrays, one row per tick (see :class:`RunRecord`)."""
         n = len(self._t)
         shape = (n, 4)
         return {

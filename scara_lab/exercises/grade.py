@@ -93,10 +93,12 @@ class NotebookGrade:
 
     @property
     def points(self) -> int:
+        """Points scored, over all its exercises."""
         return sum(int(r["points"]) for r in self.rows)
 
     @property
     def max_points(self) -> int:
+        """Points there were to score."""
         return sum(int(r["max_points"]) for r in self.rows)
 
 
