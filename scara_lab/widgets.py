@@ -254,6 +254,12 @@ class ComparisonApp(_App):
 
     def __init__(self, model: ComparisonModel | None = None, robot: Scara | None = None,
                  joint: int = 0) -> None:
+        if model is not None:
+            if not isinstance(model, ComparisonModel):
+                raise ValueError(f"`model` must be a scara_lab.compare.ComparisonModel, "
+                                 f"got {type(model).__name__}")
+            if robot is not None:
+                raise ValueError("give `model` or `robot`, not both: the model has its robot")
         self.model = ComparisonModel(robot=robot, joint=joint) if model is None else model
         self.robot = self.model.robot
         self._figures, self._static, self._syncing = [], [], False
@@ -512,6 +518,13 @@ class TeachInApp(_App):
     def __init__(self, model: TeachInModel | None = None, points: PathPoints | None = None,
                  robot: Scara | None = None, method: str = "virtual",
                  elbow: str = "right") -> None:
+        if model is not None:
+            if not isinstance(model, TeachInModel):
+                raise ValueError(f"`model` must be a scara_lab.teach.TeachInModel, "
+                                 f"got {type(model).__name__}")
+            if points is not None or robot is not None:
+                raise ValueError("give `model` or `points`/`robot`, not both: the model has "
+                                 "its points and robot")
         self.model = (TeachInModel(points, robot, elbow=elbow, method=method)
                       if model is None else model)
         self.robot = self.model.robot

@@ -20,6 +20,9 @@ import pytest  # noqa: E402
 from scipy.interpolate import CubicSpline  # noqa: E402
 
 import scara_lab as sl  # noqa: E402
+from scara_lab import Scara  # noqa: E402
+from scara_lab.compare import ComparisonModel  # noqa: E402
+from scara_lab.teach import TeachInModel  # noqa: E402
 from scara_lab.widgets import ComparisonApp, TeachInApp  # noqa: E402
 
 
@@ -384,3 +387,15 @@ def test_close_frees_the_figures():
     assert app.figure.number in nums and app.profiles_figure.number in nums
     app.close()
     assert app.figure.number not in plt.get_fignums()
+
+
+def test_apps_name_a_wrong_model():
+    # Regression: a wrong model raised AttributeError, and a robot given with a model was ignored.
+    with pytest.raises(ValueError, match="`model` must be a scara_lab.compare.ComparisonModel"):
+        ComparisonApp(model="example")
+    with pytest.raises(ValueError, match="not both"):
+        ComparisonApp(model=ComparisonModel(), robot=Scara())
+    with pytest.raises(ValueError, match="`model` must be a scara_lab.teach.TeachInModel"):
+        TeachInApp(model=ComparisonModel())
+    with pytest.raises(ValueError, match="not both"):
+        TeachInApp(model=TeachInModel(), robot=Scara())
