@@ -15,6 +15,7 @@ from typing import NamedTuple, Sequence
 
 from scipy.interpolate import PPoly
 
+from ._validate import as_scalar
 from .files import write_coefficient_file, write_reference_file
 from .timing import time_scaled
 
@@ -136,12 +137,16 @@ def layout_sizes(traj: PPoly, durations: Sequence[float], folder: str | os.PathL
     list of LayoutSize
         One per duration, in order.
     """
+    if not isinstance(traj, PPoly):
+        raise ValueError(f"`traj` must be a trajectory (a scipy PPoly), got {type(traj).__name__}")
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"`folder` must be an existing folder, got {str(folder)!r}")
+    if isinstance(durations, (str, bytes)) or not hasattr(durations, "__iter__"):
+        raise ValueError(f"`durations` must be a sequence of times in s, got {durations!r:.80}")
     rows = []
     for i, duration in enumerate(durations):
-        duration = float(duration)
+        duration = as_scalar(f"durations[{i}]", duration, unit="s")
         if not duration > 0:
             raise ValueError(f"`durations[{i}]` must be a positive time in s, got {duration!r}")
         scaled = time_scaled(traj, duration / (traj.x[-1] - traj.x[0]))

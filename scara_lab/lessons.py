@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 from ._validate import as_finite_array, as_path_values, as_per_joint, as_times
 from .path import PathPoints
@@ -41,6 +42,16 @@ __all__ = [
 
 
 # ====================================================================== notebook 01
+def _is_integer(value: Any) -> bool:
+    """A whole number (an int or a float such as 3.0), not a bool nor a string."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        return False
+    try:
+        return float(value).is_integer()
+    except (TypeError, ValueError):
+        return False
+
+
 def arm_points(robot: Scara, q: Any) -> np.ndarray:
     """The xy positions of the base, the elbow and the tool, for drawing the arm.
 
@@ -64,6 +75,8 @@ def arm_points(robot: Scara, q: Any) -> np.ndarray:
     >>> arm_points(Scara(l1=0.3, l2=0.2), [0.0, 0.0, 0.0, 0.0]).tolist()
     [[0.0, 0.0], [0.3, 0.0], [0.5, 0.0]]
     """
+    if not isinstance(robot, Scara):
+        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
     q = as_finite_array("q", q)
     if q.shape[-1:] not in ((4,), (2,)):
         raise ValueError(f"`q` must end in 4 joint values (θ1, θ2, d3, θ4) or in (θ1, θ2), "
@@ -308,6 +321,8 @@ def stops(traj: Trajectory, t: Any, atol: float = 1e-9) -> np.ndarray:
     ndarray of int
         The indices ``i`` with ``|q̇_j(t_i)| ≤ atol`` for every joint ``j``.
     """
+    if not isinstance(traj, PPoly):
+        raise ValueError(f"`traj` must be a trajectory (a scipy PPoly), got {type(traj).__name__}")
     t = as_finite_array("t", t, ndim=1)
     qd = np.asarray(traj(t, 1)).reshape(t.size, -1)
     return np.flatnonzero(np.all(np.abs(qd) <= atol, axis=1))
@@ -485,7 +500,7 @@ def continuity_system(
     continuous at every interior point (the most a spline of this degree
     can have without being one polynomial).
     """
-    if int(degree) != degree or not 1 <= degree <= 7:
+    if not _is_integer(degree) or not 1 <= degree <= 7:
         raise ValueError(f"`degree` must be an integer from 1 to 7, got {degree!r}")
     degree = int(degree)
     if ends not in (None, "natural", "clamped"):
@@ -563,7 +578,7 @@ def condition_count(n: int, degree: int = 3, virtual_points: int = 0) -> dict[st
     """
     for name, value, low in (("n", n, 2), ("degree", degree, 1),
                              ("virtual_points", virtual_points, 0)):
-        if int(value) != value or value < low:
+        if not _is_integer(value) or value < low:
             raise ValueError(f"`{name}` must be an integer ≥ {low}, got {value!r}")
     n, degree, v = int(n), int(degree), int(virtual_points)
     segments = n - 1 + v

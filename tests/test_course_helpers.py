@@ -108,3 +108,14 @@ def test_layout_sizes_refuses_bad_arguments(tmp_path):
         layout_sizes(natural_spline(PATH.t, joint_path(PATH.t, PATH.poses)), [1.0, 0.0], tmp_path)
     with pytest.raises(ValueError, match="`folder` must be an existing folder"):
         layout_sizes(VIRTUAL, [1.0], tmp_path / "missing")
+
+
+@pytest.mark.parametrize("args, match", [
+    (("spline", [1.0]), r"`traj` must be a trajectory \(a scipy PPoly\)"),
+    ((VIRTUAL, "10"), "`durations` must be a sequence of times in s"),
+    ((VIRTUAL, [1.0, "x"]), r"`durations\[1\]` must be a number"),
+])
+def test_layout_sizes_names_bad_arguments(tmp_path, args, match):
+    with pytest.raises(ValueError, match=match):
+        layout_sizes(*args, tmp_path)
+    assert list(tmp_path.iterdir()) == []

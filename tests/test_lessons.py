@@ -281,3 +281,21 @@ def test_continuity_system_and_condition_count_reject_bad_arguments():
         continuity_system([0, 1, 1], [0, 1, 0])
     with pytest.raises(ValueError, match="`n` must be an integer ≥ 2"):
         condition_count(1)
+
+
+@pytest.mark.parametrize("call, match", [
+    # Regressions: AttributeError, TypeError and int()'s own message before.
+    (lambda: arm_points("scara", [0.0, 0.0, 0.0, 0.0]), "`robot` must be a scara_lab.Scara"),
+    (lambda: stops("spline", [0.0, 1.0]), r"`traj` must be a trajectory \(a scipy PPoly\)"),
+    (lambda: condition_count("four"), "`n` must be an integer ≥ 2, got 'four'"),
+    (lambda: condition_count(4, degree=True), "`degree` must be an integer ≥ 1"),
+    (lambda: continuity_system([0.0, 1.0, 2.0], [0.0, 1.0, 0.0], degree="3"),
+     "`degree` must be an integer from 1 to 7"),
+])
+def test_bad_arguments_are_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_whole_floats_still_count_as_integers():
+    assert condition_count(4.0, degree=3.0) == condition_count(4, degree=3)
