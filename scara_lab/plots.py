@@ -32,6 +32,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+from scipy.interpolate import PPoly
 
 from .compare import ComparisonModel, ComparisonResult
 from .path import PathPoints, example_path
@@ -120,6 +121,21 @@ def _show_limits_in_view(ax: Axes, lines: Sequence[Any]) -> None:
     lo, hi = ax.get_ylim()
     for line in lines:
         line.set_visible(bool(lo <= line.get_ydata()[0] <= hi))
+
+
+def _robot(robot: Any) -> Scara:
+    """``robot``, or the default ``Scara()`` for None; anything else is named."""
+    robot = Scara() if robot is None else robot
+    if not isinstance(robot, Scara):
+        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
+    return robot
+
+
+def _trajectory(name: str, traj: Any) -> PPoly:
+    if not isinstance(traj, PPoly):
+        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly with 4 joints), "
+                         f"got {type(traj).__name__}")
+    return traj
 
 
 def _new_figure(fig: Figure | None, figsize: tuple[float, float]) -> Figure:
@@ -270,8 +286,14 @@ def figure2(points: PathPoints | None = None, robot: Scara | None = None, elbow:
     WorkspacePlot
         With ``.figure``, ``.ax_xy`` and ``.ax_z``.
     """
-    robot = Scara() if robot is None else robot
+    robot = _robot(robot)
     points = example_path() if points is None else points
+    if not isinstance(points, PathPoints):
+        raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
+    if elbow not in ("right", "left"):
+        raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
+    if trajectory is not None:
+        _trajectory("trajectory", trajectory)
     fig = _new_figure(fig, (9.0, 4.6))
     ax_xy, ax_z = _workspace_axes(fig)
     plot = WorkspacePlot(ax_xy, ax_z, robot, elbow)
@@ -422,7 +444,10 @@ def figure3(trajectory: Trajectory, robot: Scara | None = None,
     -------
     ProfilesPlot
     """
-    robot = Scara() if robot is None else robot
+    robot = _robot(robot)
+    _trajectory("trajectory", trajectory)
+    if points is not None and not isinstance(points, PathPoints):
+        raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
     if trajectory.c.shape[2:] != (4,):
         raise ValueError(f"`trajectory` must have 4 joints, got coefficients of shape "
                          f"{trajectory.c.shape}")
@@ -579,8 +604,12 @@ def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,
     if isinstance(model, ComparisonModel):
         robot = model.robot if robot is None else robot
         result = model.result
-    else:
+    elif isinstance(model, ComparisonResult):
         result = model
+    else:
+        raise ValueError(f"`model` must be a ComparisonModel or a ComparisonResult, "
+                         f"got {type(model).__name__}")
+    robot = _robot(robot)
     fig = _new_figure(fig, (9.0, 6.0))
     axes = _comparison_axes(fig)
     plot = ComparisonPlot(axes, robot)

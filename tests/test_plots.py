@@ -164,3 +164,17 @@ def test_figures_use_fixed_layouts(path):
     for fig in (plots.figure2(path[0]).figure, plots.figure3(path[2]).figure,
                 plots.comparison_figure().figure):
         assert fig.get_layout_engine() is None
+
+
+@pytest.mark.parametrize("call, match", [
+    # Regressions: each was an AttributeError from inside the drawing code.
+    (lambda: plots.figure2(points="points"), "`points` must be a PathPoints"),
+    (lambda: plots.figure2(robot="scara"), "`robot` must be a scara_lab.Scara"),
+    (lambda: plots.figure2(elbow="up"), '`elbow` must be "right" or "left"'),
+    (lambda: plots.figure3("spline"), r"`trajectory` must be a trajectory \(a scipy PPoly"),
+    (lambda: plots.comparison_figure("model"), "`model` must be a ComparisonModel or a ComparisonResult"),
+])
+def test_bad_figure_arguments_are_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+    plt.close("all")
