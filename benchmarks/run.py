@@ -21,6 +21,17 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 from _common import Row  # noqa: E402
 
 
+HEADER = """# Benchmarks
+
+`make bench` runs every `benchmarks/bench_*.py` and rewrites this file. Each line compares the
+code with a baseline timed **in the same run**, the two interleaved, medians of several runs:
+absolute times on a shared 2-core machine mean little, ratios do. A ratio is ours / baseline
+(lower is better), except against real time, where it is simulated seconds per wall second
+(higher is better). Where a goal is missed the table says **NO**; goals are never loosened.
+
+"""
+
+
 def machine() -> str:
     import numpy
     import scipy
@@ -66,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{len(missed)} goal(s) missed: " + "; ".join(r.name for r in missed))
     if args.markdown:
         stamp = _dt.date.today().isoformat()
-        args.markdown.write_text(f"Machine: {machine()}  \nDate: {stamp}\n\n{text}\n", encoding="utf-8")
+        args.markdown.write_text(f"{HEADER}Machine: {machine()}  \nDate: {stamp}\n\n{text}\n",
+                                 encoding="utf-8")
     return 0
 
 
