@@ -36,13 +36,13 @@ chromium:
 ## make test: unit tests, browser tests, then every notebook under nbval; fails when no test ran
 test: $(STAMP) chromium
 	$(PYTEST) tests
-	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb instructor
+	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb notebooks/exercises instructor
 
 test-unit: $(STAMP)
 	$(PYTEST) tests -m "not browser"
 
 test-notebooks: $(STAMP)
-	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb instructor
+	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb notebooks/exercises instructor
 
 test-browser: $(STAMP) chromium
 	$(PYTEST) tests -m browser
