@@ -81,7 +81,7 @@ class ExerciseFailed(AssertionError):
         super().__init__(result.message)
         self.result = result
 
-    def _render_traceback_(self) -> list[str]:  # IPython's hook for custom exceptions
+    def _render_traceback_(self) -> list[str]:  # IPython shows this instead of a traceback
         return self.result.message.splitlines()
 
 
