@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 from ._validate import as_finite_array, as_path_values, as_per_joint, as_scalar, as_times
 from .path import example_path, joint_path
@@ -330,9 +331,10 @@ class ComparisonModel:
         grid = np.linspace(t[0], t[-1], self.samples)
         curves, readouts = {}, {}
         for name, traj in trajs.items():
-            # Only the chosen joint is plotted: evaluate its column alone.
-            pp = traj.c[:, :, j]
-            curves[name] = (grid,) + _eval_cubic(traj.x, pp, grid)
+            # Only the chosen joint is plotted: evaluate its column alone,
+            # with scipy's compiled evaluator.
+            one = PPoly.construct_fast(traj.c[:, :, j], traj.x)
+            curves[name] = (grid, one(grid), one(grid, 1), one(grid, 2))
             peaks = peak_values(traj)
             ends = traj(np.array([t[0], t[-1]]), 1)[:, j], traj(np.array([t[0], t[-1]]), 2)[:, j]
             readouts[name] = SplineReadout(
@@ -359,17 +361,6 @@ class ComparisonModel:
             virtual_positions=trajs["virtual"].virtual_positions[:, j].copy(),
             revision=self._revision,
         )
-
-
-def _eval_cubic(x: np.ndarray, c: np.ndarray, grid: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Position, velocity, acceleration of one joint's cubic pieces ``c`` (4, segments)."""
-    i = np.clip(np.searchsorted(x, grid, side="right") - 1, 0, x.size - 2)
-    tau = grid - x[i]
-    c3, c2, c1, c0 = c[0, i], c[1, i], c[2, i], c[3, i]
-    return (((c3 * tau + c2) * tau + c1) * tau + c0,
-            (3.0 * c3 * tau + 2.0 * c2) * tau + c1,
-            6.0 * c3 * tau + 2.0 * c2)
 
 
 def _virtual_times(t: np.ndarray, fractions: tuple[float, float]) -> np.ndarray:
