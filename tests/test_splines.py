@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.interpolate import CubicSpline, PPoly, make_interp_spline
 
 from scara_lab import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
+from spline_cases import random_case
 
 
 # ----------------------------------------------------------------- independent constructions
@@ -70,19 +71,6 @@ def bspline_virtual(t, q, v0, vf, a0, af, tv):
     return make_interp_spline(t, q, k=3, t=knots, bc_type=([(1, v0), (2, a0)], [(1, vf), (2, af)]))
 
 
-def random_case(rng, n, joints=4):
-    t = np.cumsum(rng.uniform(0.1, 2.0, n)) - 0.3
-    q = rng.normal(size=(n, joints)) if joints else rng.normal(size=n)
-    shape = (joints,) if joints else ()
-    ends = [rng.normal(size=shape) for _ in range(4)]
-    # Random virtual times strictly inside their intervals.
-    if n == 2:
-        u = np.sort(rng.uniform(0.05, 0.95, 2))
-        tv = t[0] + u * (t[1] - t[0])
-    else:
-        tv = np.array([t[0] + rng.uniform(0.05, 0.95) * (t[1] - t[0]),
-                       t[-2] + rng.uniform(0.05, 0.95) * (t[-1] - t[-2])])
-    return t, q, ends, tv
 
 
 def assert_c2(pp, rtol=1e-9):

@@ -26,6 +26,7 @@ from scara_lab.symbolic import (
     qdd,
     t_knot,
 )
+from spline_cases import random_case
 
 NS = range(2, 9)
 
@@ -243,18 +244,6 @@ def test_segment_polynomials_in_form_4():
 
 
 # ----------------------------------------------------------------- numbers vs the library
-def random_case(rng, n, joints):
-    t = np.cumsum(rng.uniform(0.1, 2.0, n)) - 0.5
-    qq = rng.normal(size=(n, joints)) if joints else rng.normal(size=n)
-    shape = (joints,) if joints else ()
-    ends = [rng.normal(size=shape) for _ in range(4)]         # v0, vf, a0, af
-    if n == 2:
-        u = np.sort(rng.uniform(0.05, 0.95, 2))
-        tv = t[0] + u * (t[1] - t[0])
-    else:
-        tv = np.array([t[0] + rng.uniform(0.05, 0.95) * (t[1] - t[0]),
-                       t[-2] + rng.uniform(0.05, 0.95) * (t[-1] - t[-2])])
-    return t, qq, ends, tv
 
 
 @pytest.mark.parametrize("joints", [0, 3])
@@ -262,7 +251,7 @@ def random_case(rng, n, joints):
 def test_numeric_system_matches_library(n, joints):
     rng = np.random.default_rng(100 * n + joints)
     for _ in range(3):
-        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, joints)
+        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, joints, start=-0.5)
         ns = numeric_system(t, qq, v0, vf, a0, af, tv)
         traj = virtual_point_spline(t, qq, v0, vf, a0, af, t_virtual=tv)
         np.testing.assert_allclose(ns.knots, traj.x, rtol=0, atol=0)
@@ -288,7 +277,7 @@ def test_numeric_default_virtual_times_and_rest():
 def test_segment_polynomials_match_library():
     rng = np.random.default_rng(7)
     n = 4
-    t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 0)
+    t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 0, start=-0.5)
     traj = virtual_point_spline(t, qq, v0, vf, a0, af, t_virtual=tv)
     ns = numeric_system(t, qq, v0, vf, a0, af, tv)
     s = derive_system(n)
@@ -348,7 +337,7 @@ def test_printed_system_right_only_at_rest_from_and_to_zero():
     rest and starts and ends at position zero."""
     rng = np.random.default_rng(11)
     for n in (4, 6):
-        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 2)
+        t, qq, (v0, vf, a0, af), tv = random_case(rng, n, 2, start=-0.5)
         zero_ends = qq.copy()
         zero_ends[[0, -1]] = 0.0
         lib = virtual_point_spline(t, zero_ends, t_virtual=tv)
