@@ -14,7 +14,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..point_to_point import trapezoidal
-from ..robot import Scara
+from ..robot import Scara, _wrap
 from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
                          run_check)
 
@@ -25,10 +25,6 @@ SEED_MOVE = 6102
 
 
 # ============================================================================ ik
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return np.mod(np.asarray(a, dtype=float) + np.pi, 2 * np.pi) - np.pi
-
-
 def _angles_close(a: Any, b: Any, atol: float = 1e-6) -> bool:
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
