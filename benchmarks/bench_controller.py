@@ -1,7 +1,7 @@
 """The simulated controller against real time (issue 4).
 
 A 10 s trajectory (the virtual-point spline through the example path,
-stretched to 10 s) runs through :func:`scara_lab.controller.execute` at
+stretched to 10 s) runs through :func:`scara_lab.robot_side.controller.execute` at
 1 kHz: the every-event task, the supervisor, the PD servo and the
 rigid-body robot, 10 000 ticks plus the stop.  The arm starts at the
 trajectory's start, so no approach move is added.
@@ -21,8 +21,8 @@ from pathlib import Path
 
 from _common import Row
 from scara_lab import example_path, joint_path, time_scaled, virtual_point_spline
-from scara_lab.controller import execute
-from scara_lab.files import write_coefficient_file, write_reference_file
+from scara_lab.robot_side.controller import execute
+from scara_lab.controller_files.files import write_coefficient_file, write_reference_file
 
 GOAL = 50.0
 

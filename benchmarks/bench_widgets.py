@@ -53,7 +53,7 @@ def slider_rows(quick: bool = False) -> list[Row]:
     import matplotlib
 
     matplotlib.use("Agg", force=True)
-    from scara_lab.widgets import ComparisonApp
+    from scara_lab.course.widgets import ComparisonApp
 
     app = ComparisonApp()
     move = _slider_cycle(app)

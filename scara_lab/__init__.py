@@ -6,23 +6,23 @@ industrial SCARA".  The pipeline follows the paper:
 
 robot → path → splines → files → transfer → controller
 
-The core (everything but :mod:`scara_lab.plots` and :mod:`scara_lab.widgets`)
+The core (everything but :mod:`scara_lab.course.plots` and :mod:`scara_lab.course.widgets`)
 needs only numpy, scipy, sympy and tftpy.
 """
 
-from .compare import ComparisonModel
-from .controller import PDGains, RobotController, RunRecord, default_gains, execute
-from .dynamics import BlockedJoint, ScaraDynamics
-from .files import (ControllerFileError, ReferenceData, read_coefficient_file,
+from .course.compare import ComparisonModel
+from .robot_side.controller import PDGains, RobotController, RunRecord, default_gains, execute
+from .robot_side.dynamics import BlockedJoint, ScaraDynamics
+from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
-from .path import PathPoints, example_path, joint_path
-from .plan import plan_trajectory, read_path_csv, trapezoidal_path
-from .point_to_point import minimum_time, trapezoidal
-from .robot import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
-from .splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
-from .teach import TeachInModel
-from .timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
-from .transfer import TransferError, fetch, serve
+from .robot.path import PathPoints, example_path, joint_path
+from .trajectories.plan import plan_trajectory, read_path_csv, trapezoidal_path
+from .trajectories.point_to_point import minimum_time, trapezoidal
+from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
+from .trajectories.splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
+from .course.teach import TeachInModel
+from .trajectories.timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
+from .robot_side.transfer import TransferError, fetch, serve
 
 __version__ = "0.1.0"
 

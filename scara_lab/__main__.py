@@ -28,11 +28,11 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from . import files
-from .path import example_path, joint_path
-from .plan import METHODS, plan_trajectory, read_path_csv, tool_to_joint_velocity
-from .robot import Scara, UnreachableError
-from .timing import check_limits, sample_times, scale_to_limits
+from .controller_files import files
+from .robot.path import example_path, joint_path
+from .trajectories.plan import METHODS, plan_trajectory, read_path_csv, tool_to_joint_velocity
+from .robot.scara import Scara, UnreachableError
+from .trajectories.timing import check_limits, sample_times, scale_to_limits
 
 PROG = "python -m scara_lab"
 

@@ -171,7 +171,7 @@ def _click_fraction(x: float, y: float) -> tuple[float, float]:
     import matplotlib
 
     matplotlib.use("Agg")
-    from scara_lab.widgets import TeachInApp
+    from scara_lab.course.widgets import TeachInApp
 
     app = TeachInApp()
     try:

@@ -5,7 +5,7 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import scara_lab as sl
-from scara_lab.compare import ComparisonModel
+from scara_lab.course.compare import ComparisonModel
 
 
 @pytest.fixture

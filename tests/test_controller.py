@@ -14,12 +14,12 @@ from scipy.interpolate import PPoly
 
 from scara_lab import (Scara, example_path, joint_path, natural_spline, time_scaled,
                        virtual_point_spline)
-from scara_lab.controller import (CONTROL_PERIOD, DEFAULT_FOLLOWING_ERROR, TRACKING_BOUND,
+from scara_lab.robot_side.controller import (CONTROL_PERIOD, DEFAULT_FOLLOWING_ERROR, TRACKING_BOUND,
                                   EveryEvent, JointPD, PDGains, RobotController,
                                   Scheduler, Task, default_gains, execute, home_position)
-from scara_lab.dynamics import BlockedJoint, ScaraDynamics
-from scara_lab.files import ControllerFileError, write_coefficient_file, write_reference_file
-from scara_lab.transfer import TransferError, serve
+from scara_lab.robot_side.dynamics import BlockedJoint, ScaraDynamics
+from scara_lab.controller_files.files import ControllerFileError, write_coefficient_file, write_reference_file
+from scara_lab.robot_side.transfer import TransferError, serve
 
 robot = Scara()
 _path = example_path()
@@ -437,7 +437,7 @@ def test_plot_tracking_draws_tracking_and_following_error(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from scara_lab.plots import plot_tracking
+    from scara_lab.course.plots import plot_tracking
 
     run = execute(write(tmp_path, VIRTUAL, "coefficient"), faults=[BlockedJoint(1, 0.5)])
     ax_q, ax_e = plot_tracking(run)

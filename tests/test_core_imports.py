@@ -6,7 +6,7 @@ import sys
 
 import scara_lab
 
-GUI_MODULES = {"scara_lab.plots", "scara_lab.widgets"}
+GUI_MODULES = {"scara_lab.course.plots", "scara_lab.course.widgets"}
 
 
 def core_modules():
@@ -19,7 +19,7 @@ def core_modules():
 
 def test_core_imports_no_gui_libraries():
     names = core_modules()
-    assert "scara_lab.splines" in names and "scara_lab.robot" in names
+    assert "scara_lab.trajectories.splines" in names and "scara_lab.robot.scara" in names
     code = (
         "import importlib, sys\n"
         f"for name in {names!r}:\n"

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from scara_lab import example_path, joint_path, natural_spline, virtual_point_spline
-from scara_lab.course_helpers import change_digit, layout_sizes
-from scara_lab.files import (
+from scara_lab.course.helpers import change_digit, layout_sizes
+from scara_lab.controller_files.files import (
     ControllerFileError,
     read_coefficient_file,
     read_reference_file,

@@ -8,7 +8,7 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from scara_lab import Scara
-from scara_lab.dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
+from scara_lab.robot_side.dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 
 dyn = ScaraDynamics()
 

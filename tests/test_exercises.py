@@ -4,7 +4,7 @@ The solutions are taken from the instructor notebooks themselves and the
 stubs from the committed student versions, so the tests check what a
 student gets.  Each checker is also held against an independent reference:
 the virtual-point reference system against the library's spline and the
-sympy derivation of :mod:`scara_lab.symbolic`, the checkers' expected
+sympy derivation of :mod:`scara_lab.course.symbolic`, the checkers' expected
 values against scipy.
 """
 
@@ -25,11 +25,11 @@ import scara_lab as sl
 from scara_lab import exercises as ex
 from scara_lab.exercises import release as rel
 from scara_lab.exercises.__main__ import main
-from scara_lab.controller import default_gains
-from scara_lab.dynamics import ScaraDynamics
+from scara_lab.robot_side.controller import default_gains
+from scara_lab.robot_side.dynamics import ScaraDynamics
 from scara_lab.exercises._splines import _virtual_inputs, virtual_system_reference
-from scara_lab.files import ControllerFileError
-from scara_lab.symbolic import numeric_system
+from scara_lab.controller_files.files import ControllerFileError
+from scara_lab.course.symbolic import numeric_system
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTRUCTOR = ROOT / "instructor"
@@ -400,7 +400,7 @@ WRONG = [
     ("virtual_positions", _vp_constant_acceleration, "not constant"),
     ("verify_reference_file", _vf_binary_crc, "CR LF"),
     ("verify_reference_file", _vf_no_header_check, "header_crc32"),
-    ("verify_reference_file", _vf_plain_value_error, "raise scara_lab.files.ControllerFileError"),
+    ("verify_reference_file", _vf_plain_value_error, "raise scara_lab.controller_files.files.ControllerFileError"),
     ("verify_reference_file", _vf_data_crc_only, "Check the header first"),
     ("verify_reference_file", _vf_accepts_everything, "to be raised"),
     ("tune_gains", _tg_default, "raise the bandwidth"),

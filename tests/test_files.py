@@ -21,8 +21,8 @@ from scara_lab import (ControllerFileError, Scara, Trajectory, example_path, joi
                        natural_spline, read_coefficient_file, read_reference_file,
                        time_scaled, trapezoidal, virtual_point_spline, write_coefficient_file,
                        write_reference_file)
-from scara_lab import files
-from scara_lab.plan import trapezoidal_path
+from scara_lab.controller_files import files
+from scara_lab.trajectories.plan import trapezoidal_path
 
 ROBOT = Scara()
 PATH = example_path()

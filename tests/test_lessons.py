@@ -19,7 +19,7 @@ from scara_lab import (
     trapezoidal,
     virtual_point_spline,
 )
-from scara_lab.lessons import (
+from scara_lab.course.lessons import (
     arc_path,
     arm_points,
     condition_count,

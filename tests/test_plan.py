@@ -7,7 +7,7 @@ import pytest
 from scipy.interpolate import CubicSpline, PPoly
 
 from scara_lab import Scara, check_limits, example_path, joint_path, peak_values
-from scara_lab.plan import (plan_trajectory, read_path_csv, tool_to_joint_velocity,
+from scara_lab.trajectories.plan import (plan_trajectory, read_path_csv, tool_to_joint_velocity,
                             trapezoidal_path)
 
 ROBOT = Scara()

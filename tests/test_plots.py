@@ -9,8 +9,8 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 import scara_lab as sl  # noqa: E402
-from scara_lab import plots  # noqa: E402
-from scara_lab.compare import ComparisonModel  # noqa: E402
+from scara_lab.course import plots  # noqa: E402
+from scara_lab.course.compare import ComparisonModel  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 from scara_lab import virtual_point_spline
-from scara_lab.symbolic import (
+from scara_lab.course.symbolic import (
     ComparisonRow,
     compare_with_paper,
     derive_system,

@@ -5,7 +5,7 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import scara_lab as sl
-from scara_lab.teach import TeachInModel
+from scara_lab.course.teach import TeachInModel
 
 
 @pytest.fixture

@@ -5,7 +5,7 @@ import pytest
 
 from scara_lab import (Scara, check_limits, example_path, joint_path, natural_spline, sample,
                        scale_to_limits, time_scaled, trapezoidal, virtual_point_spline)
-from scara_lab.timing import peak_values, sample_times
+from scara_lab.trajectories.timing import peak_values, sample_times
 
 
 def example_traj():

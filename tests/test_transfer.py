@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import tftpy
 
-from scara_lab.transfer import TransferError, fetch, parse_address, serve
+from scara_lab.robot_side.transfer import TransferError, fetch, parse_address, serve
 
 HOST = "127.0.0.1"
 FAST = {"timeout": 0.2, "retries": 2}

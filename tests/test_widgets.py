@@ -21,9 +21,9 @@ from scipy.interpolate import CubicSpline  # noqa: E402
 
 import scara_lab as sl  # noqa: E402
 from scara_lab import Scara  # noqa: E402
-from scara_lab.compare import ComparisonModel  # noqa: E402
-from scara_lab.teach import TeachInModel  # noqa: E402
-from scara_lab.widgets import ComparisonApp, TeachInApp  # noqa: E402
+from scara_lab.course.compare import ComparisonModel  # noqa: E402
+from scara_lab.course.teach import TeachInModel  # noqa: E402
+from scara_lab.course.widgets import ComparisonApp, TeachInApp  # noqa: E402
 
 
 @pytest.fixture
@@ -360,7 +360,7 @@ import matplotlib
 matplotlib.use("module://ipympl.backend_nbagg")
 import ipywidgets as w
 from ipympl.backend_nbagg import Canvas
-from scara_lab.widgets import ComparisonApp, TeachInApp
+from scara_lab.course.widgets import ComparisonApp, TeachInApp
 for app, css in ((ComparisonApp(), "scara-compare-figure"), (TeachInApp(), "scara-teach-figure")):
     c = app.figure.canvas
     assert isinstance(c, Canvas) and c is app.figure_view, type(c)
@@ -391,11 +391,11 @@ def test_close_frees_the_figures():
 
 def test_apps_name_a_wrong_model():
     # Regression: a wrong model raised AttributeError, and a robot given with a model was ignored.
-    with pytest.raises(ValueError, match="`model` must be a scara_lab.compare.ComparisonModel"):
+    with pytest.raises(ValueError, match="`model` must be a scara_lab.course.compare.ComparisonModel"):
         ComparisonApp(model="example")
     with pytest.raises(ValueError, match="not both"):
         ComparisonApp(model=ComparisonModel(), robot=Scara())
-    with pytest.raises(ValueError, match="`model` must be a scara_lab.teach.TeachInModel"):
+    with pytest.raises(ValueError, match="`model` must be a scara_lab.course.teach.TeachInModel"):
         TeachInApp(model=ComparisonModel())
     with pytest.raises(ValueError, match="not both"):
         TeachInApp(model=TeachInModel(), robot=Scara())

@@ -4,14 +4,14 @@ The paper's controller (section 4, step c) runs independent-joint PD,
 ``τ = Kp (q_ref - q) + Kd (q̇_ref - q̇)``.  The student writes
 ``tune_gains(path, bound)`` that returns per-joint gains ``(kp, kd)`` for the
 reference file ``path``; the checker runs the file with those gains on a
-fresh simulated SCARA (:func:`scara_lab.controller.execute`) and asks that
+fresh simulated SCARA (:func:`scara_lab.robot_side.controller.execute`) and asks that
 
 * the run completes (the supervisor found no fault);
 * the largest following error of each joint over the trajectory stays within ``bound``;
 * no drive saturates (beyond that the PD law no longer acts as designed);
 * each joint is well damped: ``0.5 ≤ ζ ≤ 2`` with ``ζ = Kd / (2 sqrt(Kp J))``
   for the joint's largest inertia ``J``
-  (:meth:`scara_lab.dynamics.ScaraDynamics.nominal_inertias`).
+  (:meth:`scara_lab.robot_side.dynamics.ScaraDynamics.nominal_inertias`).
 
 There is no single right answer; any gains that meet all four pass.
 """
@@ -25,11 +25,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..path import example_path, joint_path
-from ..point_to_point import trapezoidal
-from ..robot import JOINT_NAMES, JOINT_UNITS, Scara
-from ..splines import virtual_point_spline
-from ..timing import scale_to_limits
+from ..robot.path import example_path, joint_path
+from ..trajectories.point_to_point import trapezoidal
+from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
+from ..trajectories.splines import virtual_point_spline
+from ..trajectories.timing import scale_to_limits
 from ._framework import Case, CheckResult, Mismatch, Part, _finish, case_rng, fmt, run_check
 
 __all__ = ["check_tune_gains", "DAMPING_RANGE"]
@@ -56,7 +56,7 @@ def _vec(v: np.ndarray, digits: int = 4) -> str:
 
 def _trajectories(folder: Path) -> dict[str, Path]:
     """The reference files the cases run: the course's path twice, and a trapezoidal move."""
-    from ..files import write_reference_file
+    from ..controller_files.files import write_reference_file
 
     robot = Scara()
     path = example_path()
@@ -126,13 +126,13 @@ def _read_gains(got: Any) -> tuple[np.ndarray | None, np.ndarray | None, str | N
 
 
 def _compare(case: Case, got: Any) -> Mismatch | None:
-    from ..controller import PDGains, execute
-    from ..dynamics import ScaraDynamics
+    from ..robot_side.controller import PDGains, execute
+    from ..robot_side.dynamics import ScaraDynamics
 
     kp, kd, problem = _read_gains(got)
     if problem:
         return Mismatch(problem, "return `kp, kd`, two arrays with one gain per joint "
-                        "(θ1, θ2, d3, θ4), or a scara_lab.controller.PDGains.")
+                        "(θ1, θ2, d3, θ4), or a scara_lab.robot_side.controller.PDGains.")
     bound = case.kwargs["bound"]
     gains = f"kp = ({_vec(kp)}), kd = ({_vec(kd)})"
     if np.any(kp <= 0) or np.any(kd < 0):
@@ -189,7 +189,7 @@ def check_tune_gains(tune_gains: Callable, *, seed: int | None = None, quiet: bo
     ----------
     tune_gains : callable
         ``tune_gains(path, bound) -> (kp, kd)`` (or a ``PDGains``): per-joint
-        gains with which :func:`scara_lab.controller.execute` runs the
+        gains with which :func:`scara_lab.robot_side.controller.execute` runs the
         reference file ``path`` to completion with each joint's largest
         following error within ``bound`` (4 values, rad, rad, m, rad), no
         drive saturated and damping ratios in :data:`DAMPING_RANGE`.

@@ -13,8 +13,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..point_to_point import trapezoidal
-from ..robot import Scara, _wrap
+from ..trajectories.point_to_point import trapezoidal
+from ..robot.scara import Scara, _wrap
 from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
                          run_check)
 

@@ -5,7 +5,7 @@ the knots against :func:`scara_lab.natural_spline`;
 ``check_virtual_system`` tests the matrix ``A`` and vector ``b`` of the
 virtual-point system (the paper's section 2, errata corrected) against a
 reference assembled here from the continuity conditions (and, in the tests,
-against :func:`scara_lab.virtual_point_spline` and :mod:`scara_lab.symbolic`);
+against :func:`scara_lab.virtual_point_spline` and :mod:`scara_lab.course.symbolic`);
 ``check_virtual_positions`` tests the positions of the two virtual points
 against :attr:`scara_lab.Trajectory.virtual_positions`.
 
@@ -21,7 +21,7 @@ from typing import Any, Callable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..splines import natural_spline, virtual_point_spline
+from ..trajectories.splines import natural_spline, virtual_point_spline
 from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
                          run_check)
 

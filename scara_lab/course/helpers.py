@@ -15,9 +15,9 @@ from typing import NamedTuple, Sequence
 
 from scipy.interpolate import PPoly
 
-from ._validate import as_scalar
-from .files import write_coefficient_file, write_reference_file
-from .timing import time_scaled
+from .._validate import as_scalar
+from ..controller_files.files import write_coefficient_file, write_reference_file
+from ..trajectories.timing import time_scaled
 
 __all__ = ["Damage", "change_digit", "LayoutSize", "layout_sizes"]
 
@@ -117,7 +117,7 @@ def layout_sizes(traj: PPoly, durations: Sequence[float], folder: str | os.PathL
     Section 4 of the paper: the reference file needs 1000 lines per second of
     motion, the coefficient file one line per segment, whatever the duration.
     Each trajectory is ``traj`` uniformly time-scaled
-    (:func:`~scara_lab.timing.time_scaled`) to the duration; its two files
+    (:func:`~scara_lab.trajectories.timing.time_scaled`) to the duration; its two files
     are written into ``folder`` (with their ``#`` headers), measured and
     removed again.
 

@@ -57,7 +57,7 @@ stays put (a jammed gear or a brake that engages); the others move on with
 the constrained dynamics (the blocked joint's row and column removed).
 
 All parameters are illustrative (the paper gives none), chosen for a
-mid-size SCARA like the default :class:`~scara_lab.robot.Scara`.
+mid-size SCARA like the default :class:`~scara_lab.robot.scara.Scara`.
 """
 
 from __future__ import annotations
@@ -70,8 +70,8 @@ import numpy as np
 
 from numpy.typing import ArrayLike
 
-from ._validate import as_finite_array, as_scalar
-from .robot import JOINT_NAMES, Scara
+from .._validate import as_finite_array, as_scalar
+from ..robot.scara import JOINT_NAMES, Scara
 
 __all__ = ["ScaraDynamics", "ScaraSimulator", "BlockedJoint"]
 
@@ -126,7 +126,7 @@ class BlockedJoint:
 
 @dataclass(frozen=True)
 class ScaraDynamics:
-    """Inertial, friction and drive parameters of a :class:`~scara_lab.robot.Scara`.
+    """Inertial, friction and drive parameters of a :class:`~scara_lab.robot.scara.Scara`.
 
     Parameters
     ----------
@@ -167,7 +167,7 @@ class ScaraDynamics:
     Examples
     --------
     >>> import numpy as np
-    >>> from scara_lab.dynamics import ScaraDynamics
+    >>> from scara_lab.robot_side.dynamics import ScaraDynamics
     >>> dyn = ScaraDynamics()
     >>> M = dyn.mass_matrix(np.zeros(4))
     >>> bool(np.allclose(M, M.T)), bool(np.all(np.linalg.eigvalsh(M) > 0))

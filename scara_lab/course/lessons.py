@@ -6,7 +6,7 @@ inverse kinematics (notebook 01), a sequence of point-to-point moves that
 stops at every path point and the fastest uniform time scaling (notebook 02),
 and the spline's equations written out as dense matrices (notebook 03).
 
-The matrices here are assembled *independently* of :mod:`scara_lab.splines`
+The matrices here are assembled *independently* of :mod:`scara_lab.trajectories.splines`
 (condition by condition, as a textbook writes them), so that a notebook can
 solve them densely and compare with the banded solver and with scipy.
 
@@ -20,12 +20,12 @@ from typing import Any, Literal
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._validate import as_finite_array, as_path_values, as_per_joint, as_times
-from .path import PathPoints
-from .point_to_point import trapezoidal
-from .robot import Elbow, Scara
-from .splines import Trajectory
-from .timing import peak_values, time_scaled
+from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from ..robot.path import PathPoints
+from ..trajectories.point_to_point import trapezoidal
+from ..robot.scara import Elbow, Scara
+from ..trajectories.splines import Trajectory
+from ..trajectories.timing import peak_values, time_scaled
 
 __all__ = [
     "arm_points",
@@ -71,7 +71,7 @@ def arm_points(robot: Scara, q: Any) -> np.ndarray:
     Examples
     --------
     >>> from scara_lab import Scara
-    >>> from scara_lab.lessons import arm_points
+    >>> from scara_lab.course.lessons import arm_points
     >>> arm_points(Scara(l1=0.3, l2=0.2), [0.0, 0.0, 0.0, 0.0]).tolist()
     [[0.0, 0.0], [0.3, 0.0], [0.5, 0.0]]
     """

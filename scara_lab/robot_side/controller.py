@@ -7,12 +7,12 @@ every 1 ms, and a lower-priority *main event* that supervises the robot and
 uninstalls the every event when the trajectory is over.  Its routines do,
 in the order of the paper's Figure 4:
 
-a) read the file and verify its integrity (:mod:`scara_lab.files`);
+a) read the file and verify its integrity (:mod:`scara_lab.controller_files.files`);
 b) convert it to numbers (reference rows, or polynomial coefficients);
 c) install the process with the chosen controller, here independent-joint
    PD as in section 5, ``τ = Kp (q_ref - q) + Kd (q̇_ref - q̇)`` per joint;
 d) move the arm from where it stands to the trajectory's start (a
-   :func:`~scara_lab.point_to_point.trapezoidal` move);
+   :func:`~scara_lab.trajectories.point_to_point.trapezoidal` move);
 e) send the references: the every-event task takes one row of a reference
    file per tick, or evaluates a coefficient file's cubics online;
 f) supervise: the main-event task checks following error, joint limits and
@@ -27,8 +27,8 @@ The two tasks are modelled explicitly: :class:`EveryEvent` and
 :class:`MainEvent` are :class:`Task`\ s with a period and a priority, and a
 :class:`Scheduler` runs, on every 1 ms tick, the installed tasks that are
 due in priority order, then the servo (the PD controller and the
-simulated robot, :mod:`scara_lab.dynamics`) for one period.  A file that
-fails step a) raises :class:`~scara_lab.files.ControllerFileError` before
+simulated robot, :mod:`scara_lab.robot_side.dynamics`) for one period.  A file that
+fails step a) raises :class:`~scara_lab.controller_files.files.ControllerFileError` before
 anything is installed, so nothing moves.
 """
 
@@ -46,11 +46,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
-from . import files
-from ._validate import as_finite_array, as_scalar
+from ..controller_files import files
+from .._validate import as_finite_array, as_scalar
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
-from .point_to_point import trapezoidal
-from .robot import JOINT_NAMES, JOINT_UNITS, Scara
+from ..trajectories.point_to_point import trapezoidal
+from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
 from .transfer import fetch, parse_address
 
 __all__ = [
@@ -80,7 +80,7 @@ SUPERVISOR_TICKS = 10
 #: Following error beyond which the supervisor stops the robot, per joint (rad, rad, m, rad).
 DEFAULT_FOLLOWING_ERROR = (0.05, 0.05, 0.01, 0.10)
 #: The following error the default gains keep on the course's virtual-point
-#: trajectory through :func:`~scara_lab.path.example_path` (see docs/controller.md).
+#: trajectory through :func:`~scara_lab.robot.path.example_path` (see docs/controller.md).
 TRACKING_BOUND = (0.005, 0.005, 0.005, 0.005)
 
 #: Below this speed on every joint (rad/s, m/s) a stopped arm counts as at rest.
@@ -137,7 +137,7 @@ def default_gains(dynamics: ScaraDynamics | None = None, bandwidth: float = 60.0
     r"""PD gains that place each joint's closed loop at ``bandwidth`` rad/s.
 
     Each joint is treated as a double integrator with its largest inertia
-    ``J`` (:meth:`~scara_lab.dynamics.ScaraDynamics.nominal_inertias`), so
+    ``J`` (:meth:`~scara_lab.robot_side.dynamics.ScaraDynamics.nominal_inertias`), so
     ``J s² + Kd s + Kp`` has natural frequency ``ω`` and damping ``ζ`` with::
 
         Kp = J ω²,     Kd = 2 ζ ω J
@@ -817,14 +817,14 @@ class RobotController:
              ) -> "SampledReference | PolynomialReference":
         """a) + b): read and verify the file, and convert it to a reference source.
 
-        The verification is :mod:`scara_lab.files`' own (layout, header,
+        The verification is :mod:`scara_lab.controller_files.files`' own (layout, header,
         CRCs, rows, smoothness); a reference file must be sampled at the
         controller's 1 ms, and with ``check_limits`` the trajectory must keep
         the robot's joint, velocity and acceleration limits.
 
         Raises
         ------
-        scara_lab.files.ControllerFileError
+        scara_lab.controller_files.files.ControllerFileError
             Naming the file, the line and the reason.
         """
         if kind is None:
@@ -1006,10 +1006,10 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
 
     Raises
     ------
-    scara_lab.files.ControllerFileError
+    scara_lab.controller_files.files.ControllerFileError
         Step a) refused the file (damaged, wrong time step, or beyond the
         robot's limits): nothing was installed and nothing moved.
-    scara_lab.transfer.TransferError
+    scara_lab.robot_side.transfer.TransferError
         The TFTP download failed.
     ValueError
         A bad argument, named in the message (checked before anything is
@@ -1019,7 +1019,7 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
     --------
     >>> import pathlib, tempfile
     >>> from scara_lab import example_path, joint_path, virtual_point_spline
-    >>> from scara_lab.files import write_coefficient_file
+    >>> from scara_lab.controller_files.files import write_coefficient_file
     >>> path = example_path()
     >>> traj = virtual_point_spline(path.t, joint_path(path.t, path.poses))
     >>> file = write_coefficient_file(pathlib.Path(tempfile.mkdtemp()) / "pick.coef", traj)

@@ -26,7 +26,7 @@ affine functions of the unknown accelerations there::
 (the paper prints these for rest-to-rest motion only).  Substituting them in
 the rows ``R_2 … R_{n+1}`` moves their ``M`` terms to the left-hand side; the
 result is the paper's n×n tridiagonal system ``A x = b`` (with its printed
-errata corrected, see :mod:`scara_lab.symbolic`).  The substitution is done
+errata corrected, see :mod:`scara_lab.course.symbolic`).  The substitution is done
 generally here, so the small cases n = 2 and n = 3, where the paper's first
 and last rows collide, come out right without special formulas.
 
@@ -43,7 +43,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 from scipy.linalg import solve_banded
 
-from ._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
 
 __all__ = ["Trajectory", "natural_spline", "virtual_point_spline", "default_virtual_times"]
 
@@ -227,7 +227,7 @@ def virtual_point_spline(
     Notes
     -----
     See the module docstring for the derivation and
-    :func:`scara_lab.symbolic.compare_with_paper` for the errata of the
+    :func:`scara_lab.course.symbolic.compare_with_paper` for the errata of the
     printed system.
 
     References

@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_finite_array, as_path_values, as_per_joint, as_times
-from .path import PathPoints
+from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from ..robot.path import PathPoints
 from .point_to_point import trapezoidal
-from .robot import Scara
+from ..robot.scara import Scara
 from .splines import Trajectory, natural_spline, virtual_point_spline
 
 __all__ = ["METHODS", "read_path_csv", "trapezoidal_path", "plan_trajectory",
@@ -150,7 +150,7 @@ def tool_to_joint_velocity(robot: Scara, q: Any, pose_rate: Any) -> np.ndarray:
     r"""Joint rates ``q̇`` that give the tool velocity ``ṗ = (ẋ, ẏ, ż, φ̇)`` at ``q``.
 
     Solves ``J(q) q̇ = ṗ`` with the SCARA's Jacobian (differentiating the
-    kinematics of :mod:`scara_lab.robot`)::
+    kinematics of :mod:`scara_lab.robot.scara`)::
 
         ẋ = -(l1 s1 + l2 s12) θ̇1 - l2 s12 θ̇2
         ẏ =  (l1 c1 + l2 c12) θ̇1 + l2 c12 θ̇2
@@ -217,7 +217,7 @@ def trapezoidal_path(t: Any, q: Any, robot: Scara | None = None) -> Trajectory:
 
     Examples
     --------
-    >>> from scara_lab.plan import trapezoidal_path
+    >>> from scara_lab.trajectories.plan import trapezoidal_path
     >>> traj = trapezoidal_path([0.0, 1.0], [[0, 0, 0, 0], [0.5, 0, 0, 0]])
     >>> traj.duration, float(traj(0.5, 1)[0])        # cruise at 1.5 D / T
     (1.0, 0.75)

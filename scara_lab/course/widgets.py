@@ -1,8 +1,8 @@
 """The course's interactive apps: the natural-vs-virtual comparison and the teach-in.
 
-Thin views over the pure-logic models :class:`scara_lab.compare.ComparisonModel`
-and :class:`scara_lab.teach.TeachInModel`: widgets call the model, the model
-recomputes, and the figures of :mod:`scara_lab.plots` update their artists
+Thin views over the pure-logic models :class:`scara_lab.course.compare.ComparisonModel`
+and :class:`scara_lab.course.teach.TeachInModel`: widgets call the model, the model
+recomputes, and the figures of :mod:`scara_lab.course.plots` update their artists
 in place (never rebuilt).  Interactive figures come from ipympl: run
 ``%matplotlib widget`` first; each app creates its figures with
 ``plt.figure()`` under ``plt.ioff()`` and places ``fig.canvas`` in its layout.
@@ -101,10 +101,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .compare import ComparisonModel, ComparisonResult
-from .path import PathPoints
+from ..robot.path import PathPoints
 from .plots import (METHOD_COLORS, ComparisonPlot, ProfilesPlot, WorkspacePlot, _comparison_axes,
                     _profile_axes, _workspace_axes)
-from .robot import JOINT_UNITS, Scara, UnreachableError
+from ..robot.scara import JOINT_UNITS, Scara, UnreachableError
 from .teach import TeachInModel, TeachResult
 
 __all__ = ["ComparisonApp", "TeachInApp", "figure_widget"]
@@ -256,7 +256,7 @@ class ComparisonApp(_App):
                  joint: int = 0) -> None:
         if model is not None:
             if not isinstance(model, ComparisonModel):
-                raise ValueError(f"`model` must be a scara_lab.compare.ComparisonModel, "
+                raise ValueError(f"`model` must be a scara_lab.course.compare.ComparisonModel, "
                                  f"got {type(model).__name__}")
             if robot is not None:
                 raise ValueError("give `model` or `robot`, not both: the model has its robot")
@@ -520,7 +520,7 @@ class TeachInApp(_App):
                  elbow: str = "right") -> None:
         if model is not None:
             if not isinstance(model, TeachInModel):
-                raise ValueError(f"`model` must be a scara_lab.teach.TeachInModel, "
+                raise ValueError(f"`model` must be a scara_lab.course.teach.TeachInModel, "
                                  f"got {type(model).__name__}")
             if points is not None or robot is not None:
                 raise ValueError("give `model` or `points`/`robot`, not both: the model has "

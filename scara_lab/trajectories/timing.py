@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._validate import as_finite_array
-from .robot import JOINT_NAMES, JOINT_UNITS, Scara
+from .._validate import as_finite_array
+from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
 from .splines import Trajectory
 
 __all__ = ["sample", "sample_times", "check_limits", "scale_to_limits", "LimitViolation",

@@ -2,7 +2,7 @@
 
 Each joint accelerates at a constant rate, cruises, and decelerates at the
 same rate; all joints start and finish together.  The result is a
-:class:`~scara_lab.splines.Trajectory` (cubic coefficients with a zero cubic
+:class:`~scara_lab.trajectories.splines.Trajectory` (cubic coefficients with a zero cubic
 term) so that it samples and exports like the splines.
 """
 
@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_finite_array, as_per_joint
+from .._validate import as_finite_array, as_per_joint
 from .splines import Trajectory
 
 __all__ = ["trapezoidal", "minimum_time"]

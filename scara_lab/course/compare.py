@@ -1,7 +1,7 @@
 """The model behind the natural-vs-virtual comparison app (notebook 05).
 
 Pure logic, no plotting and no widgets: the state the sliders of
-:class:`scara_lab.widgets.ComparisonApp` edit, the recomputation of both
+:class:`scara_lab.course.widgets.ComparisonApp` edit, the recomputation of both
 splines of section 2 of the paper, and the readouts that app shows.  Every
 number the app displays comes from :meth:`ComparisonModel.result`, so the
 tests check it without a GUI.
@@ -32,11 +32,11 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._validate import as_finite_array, as_path_values, as_per_joint, as_scalar, as_times
-from .path import example_path, joint_path
-from .robot import JOINT_NAMES, Scara
-from .splines import Trajectory, natural_spline, virtual_point_spline
-from .timing import LimitViolation, check_limits, peak_values
+from .._validate import as_finite_array, as_path_values, as_per_joint, as_scalar, as_times
+from ..robot.path import example_path, joint_path
+from ..robot.scara import JOINT_NAMES, Scara
+from ..trajectories.splines import Trajectory, natural_spline, virtual_point_spline
+from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "METHODS"]
 
@@ -148,7 +148,7 @@ class ComparisonModel:
 
     Examples
     --------
-    >>> from scara_lab.compare import ComparisonModel
+    >>> from scara_lab.course.compare import ComparisonModel
     >>> m = ComparisonModel(joint=0)
     >>> r = m.set_end_conditions(v0=0.5)
     >>> round(r.readouts["virtual"].v_start, 12)

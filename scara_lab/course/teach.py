@@ -12,7 +12,7 @@ the spline, and commits only when all of it succeeds, so that an unreachable
 point is refused with a clear :class:`~scara_lab.UnreachableError` and the
 previous path stays as it was.
 
-:class:`scara_lab.widgets.TeachInApp` turns mouse clicks into these calls.
+:class:`scara_lab.course.widgets.TeachInApp` turns mouse clicks into these calls.
 Indices are 0-based, as in the core's error messages.
 """
 
@@ -23,12 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_scalar
+from .._validate import as_scalar
 from .compare import check_samples
-from .path import PathPoints, example_path, joint_path
-from .robot import Elbow, Scara
-from .splines import Trajectory, natural_spline, virtual_point_spline
-from .timing import LimitViolation, check_limits, peak_values
+from ..robot.path import PathPoints, example_path, joint_path
+from ..robot.scara import Elbow, Scara
+from ..trajectories.splines import Trajectory, natural_spline, virtual_point_spline
+from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["TeachInModel", "TeachResult", "TEACH_METHODS"]
 
@@ -120,7 +120,7 @@ class TeachInModel:
 
     Examples
     --------
-    >>> from scara_lab.teach import TeachInModel
+    >>> from scara_lab.course.teach import TeachInModel
     >>> m = TeachInModel()
     >>> m.n_points
     6

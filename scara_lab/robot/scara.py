@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from ._validate import as_finite_array
+from .._validate import as_finite_array
 
 __all__ = ["Scara", "UnreachableError", "JOINT_NAMES", "JOINT_UNITS"]
 

@@ -2,7 +2,7 @@
 
 Each figure is an object that owns its artists and updates them in place
 (``set_data``, then new axis limits), so that the interactive apps of
-:mod:`scara_lab.widgets` never rebuild a figure:
+:mod:`scara_lab.course.widgets` never rebuild a figure:
 
 * :class:`WorkspacePlot` — Figure 2: the workspace in the xy plane (the
   reachable region of one elbow branch, :meth:`scara_lab.Scara.workspace_outline`,
@@ -35,12 +35,12 @@ from matplotlib.ticker import MaxNLocator
 from scipy.interpolate import PPoly
 
 from .compare import ComparisonModel, ComparisonResult
-from .path import PathPoints, example_path
-from .robot import JOINT_UNITS, Scara
-from .splines import Trajectory
+from ..robot.path import PathPoints, example_path
+from ..robot.scara import JOINT_UNITS, Scara
+from ..trajectories.splines import Trajectory
 
 if TYPE_CHECKING:                      # the controller is imported when a run is drawn
-    from .controller import RunRecord
+    from ..robot_side.controller import RunRecord
 
 __all__ = [
     "WorkspacePlot",
@@ -558,7 +558,7 @@ class ComparisonPlot:
         self._joint = j
 
     def update(self, result: ComparisonResult) -> None:
-        """Show a :class:`~scara_lab.compare.ComparisonResult` (artists only, no rebuild)."""
+        """Show a :class:`~scara_lab.course.compare.ComparisonResult` (artists only, no rebuild)."""
         if result.joint != self._joint:
             self._set_joint(result.joint)
         t_pts, q_pts = result.t_points, result.q_points
@@ -589,7 +589,7 @@ def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,
     Parameters
     ----------
     model : ComparisonModel or ComparisonResult, optional
-        Default: a new :class:`~scara_lab.compare.ComparisonModel` on the
+        Default: a new :class:`~scara_lab.course.compare.ComparisonModel` on the
         example path.
     robot : Scara, optional
         Default: the model's robot.
@@ -633,7 +633,7 @@ def plot_tracking(run: "RunRecord", ax: Sequence[Axes] | None = None,
     Parameters
     ----------
     run : RunRecord
-        What :func:`scara_lab.controller.execute` returned.
+        What :func:`scara_lab.robot_side.controller.execute` returned.
     ax : pair of matplotlib Axes, optional
         Where to draw the tracking (first) and the following error (second);
         default: a new figure with two stacked axes sharing the time axis.
@@ -657,7 +657,7 @@ def plot_tracking(run: "RunRecord", ax: Sequence[Axes] | None = None,
     for the quill.  Dotted vertical lines mark the trajectory's start (after
     the approach move) and the stop; a fault's time is drawn in red.
     """
-    from .controller import RunRecord
+    from ..robot_side.controller import RunRecord
 
     if not isinstance(run, RunRecord):
         raise ValueError(f"`run` must be a RunRecord from execute(), got {type(run).__name__}")

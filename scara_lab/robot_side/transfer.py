@@ -22,7 +22,7 @@ uses it on the loopback interface (``127.0.0.1``) only.
 Examples
 --------
 >>> import pathlib, tempfile
->>> from scara_lab.transfer import fetch, serve
+>>> from scara_lab.robot_side.transfer import fetch, serve
 >>> with tempfile.TemporaryDirectory() as tmp:
 ...     src = pathlib.Path(tmp, "srv"); src.mkdir()
 ...     _ = (src / "traj.ref").write_bytes(b"0 0 0 0 0 0 0 0\\n")
@@ -48,7 +48,7 @@ from typing import BinaryIO, Iterator
 import numpy as np
 import tftpy
 
-from ._validate import as_scalar
+from .._validate import as_scalar
 
 __all__ = ["TransferError", "TftpService", "serve", "fetch", "parse_address"]
 

@@ -37,7 +37,7 @@ The derivation (:func:`derive_system`)
    (row i belongs to knot i+1) and its scaling (the interior diagonal is
    ``2(Δt_i + Δt_{i+1})`` and b carries the factor 6).
 
-The derivation uses nothing of :mod:`scara_lab.splines` (only
+The derivation uses nothing of :mod:`scara_lab.trajectories.splines` (only
 :func:`numeric_system` borrows its input checks and default virtual times);
 the tests compare :func:`numeric_system` with
 :func:`scara_lab.virtual_point_spline`.
@@ -100,7 +100,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 import sympy as sp
 
-from ._validate import as_path_values, as_per_joint, as_times
+from .._validate import as_path_values, as_per_joint, as_times
 
 __all__ = [
     "dt",
@@ -345,7 +345,7 @@ def derive_system(n: int, rest_to_rest: bool = False) -> DerivedSystem:
 
     Examples
     --------
-    >>> from scara_lab.symbolic import derive_system, dt
+    >>> from scara_lab.course.symbolic import derive_system, dt
     >>> s = derive_system(4)
     >>> s.A.shape, s.A[1, 1] == 2 * dt(2) + 2 * dt(3)
     ((4, 4), True)
@@ -685,7 +685,7 @@ def compare_with_paper(n: int, rest_to_rest: bool = False,
 
     Examples
     --------
-    >>> from scara_lab.symbolic import compare_with_paper
+    >>> from scara_lab.course.symbolic import compare_with_paper
     >>> sorted({r.entry for r in compare_with_paper(5) if not r.agrees})
     ['A[1,2]', 'A[2,3]', 'A[3,4]', 'b[1]', 'b[4]', 'b[5]', 'eq(2)', 'q[2]', 'q[6]']
     """
@@ -788,12 +788,12 @@ def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 
 
     Examples
     --------
-    >>> from scara_lab.symbolic import numeric_system
+    >>> from scara_lab.course.symbolic import numeric_system
     >>> s = numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 0.5])
     >>> s.A.shape, s.knots.tolist()
     ((3, 3), [0.0, 0.5, 1.0, 1.5, 2.0])
     """
-    from .splines import _check_virtual_times, default_virtual_times
+    from ..trajectories.splines import _check_virtual_times, default_virtual_times
 
     if source not in ("derived", "printed"):
         raise ValueError(f"`source` must be 'derived' or 'printed', got {source!r}")

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validate import as_finite_array, as_times
-from .robot import Elbow, Scara, UnreachableError
+from .._validate import as_finite_array, as_times
+from .scara import Elbow, Scara, UnreachableError
 
 __all__ = ["PathPoints", "joint_path", "example_path"]
 

@@ -44,10 +44,10 @@ from typing import Any, Iterable
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._validate import as_finite_array
-from .robot import JOINT_NAMES, JOINT_UNITS, Scara
-from .splines import Trajectory
-from .timing import check_limits, sample
+from .._validate import as_finite_array
+from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
+from ..trajectories.splines import Trajectory
+from ..trajectories.timing import check_limits, sample
 
 __all__ = [
     "ControllerFileError",
@@ -459,7 +459,7 @@ def _json(value: Any) -> str:
 
 
 def _build_header(layout: _Layout, entries: dict[str, str], data: bytes) -> bytes:
-    from . import __version__
+    from .. import __version__
     lines = [f"# format: {layout.format}", f"# writer: scara_lab {__version__}",
              f"# columns: {' '.join(layout.columns)}", f"# units: {' '.join(layout.units)}",
              f"# number_format: {layout.number_format}"]

@@ -1,0 +1,1 @@
+"""The robot's side of section 4: TFTP transfer, the simulated SCARA and its controller."""
