@@ -15,7 +15,7 @@ from scipy.interpolate import CubicSpline, make_interp_spline
 
 from _common import Row, interleaved, ratio_row
 from scara_lab import natural_spline, sample, virtual_point_spline
-from scara_lab.trajectories.splines import default_virtual_times
+from scara_lab import default_virtual_times
 from scara_lab.trajectories.timing import sample_times
 
 

@@ -10,23 +10,30 @@ The core (everything but :mod:`scara_lab.course.plots` and :mod:`scara_lab.cours
 needs only numpy, scipy, sympy and tftpy.
 """
 
+import sys
+
 from .course.compare import ComparisonModel
 from .robot_side.controller import PDGains, RobotController, RunRecord, default_gains, execute
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
 from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
-from .robot.path import PathPoints, example_path, joint_path
-from .trajectories.plan import plan_trajectory, read_path_csv, trapezoidal_path
-from .trajectories.point_to_point import minimum_time, trapezoidal
+from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
-from .trajectories.splines import Trajectory, default_virtual_times, natural_spline, virtual_point_spline
+from .trajectories import methods
+from .trajectories import (LimitViolation, Trajectory, check_limits, default_virtual_times,
+                           minimum_time, natural_spline, peak_values, plan_trajectory, sample,
+                           scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
+                           virtual_point_spline)
 from .course.teach import TeachInModel
-from .trajectories.timing import LimitViolation, check_limits, peak_values, sample, scale_to_limits, time_scaled
 from .robot_side.transfer import TransferError, fetch, serve
 
 __version__ = "0.1.0"
 
+# ``import scara_lab.methods`` reaches the registry, which lives with the methods.
+sys.modules[__name__ + ".methods"] = methods
+
 __all__ = [
+    "methods",
     "Scara",
     "UnreachableError",
     "JOINT_NAMES",

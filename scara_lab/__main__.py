@@ -23,15 +23,15 @@ from __future__ import annotations
 import argparse
 import csv
 import os
-import re
 import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
 from .controller_files import files
-from .robot.path import example_path, joint_path
-from .trajectories.plan import METHODS, plan_trajectory, read_path_csv, tool_to_joint_velocity
+from .robot.path import example_path, joint_path, read_path_csv
 from .robot.scara import Scara, UnreachableError
+from .trajectories import methods
+from .trajectories.plan import plan_trajectory
 from .trajectories.timing import check_limits, sample_times, scale_to_limits
 
 PROG = "python -m scara_lab"
@@ -71,6 +71,11 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _methods_help() -> str:
+    """One line per registered method, for ``plan --help``."""
+    return "\n".join(f"  {m.name:<12} {m.summary or m.label}" for m in methods.all_methods())
+
+
 def _build_parser() -> argparse.ArgumentParser:
     """The parser with every command; extend it with one ``_add_command`` call per command."""
     parser = _Parser(prog=PROG, description="Cubic-spline trajectories for a 4-axis SCARA, "
@@ -86,13 +91,12 @@ def _build_parser() -> argparse.ArgumentParser:
             "per tick) and the coefficient file (one line per segment) in DIR.\n\n"
             "PATH.csv has a header row t,x,y,z,phi (s, m, m, m, rad) and one row per point;\n"
             "optional columns vx,vy,vz,vphi (m/s, rad/s) give the tool's velocity at the first\n"
-            "and the last point (virtual method only) and stay empty or 0 on the other rows.\n"
-            "Without PATH.csv the built-in example path is planned.\n\n"
-            "trapezoidal: stop at every point; each move takes the points' time when the\n"
-            "robot's limits allow it, else the shortest time that respects them."))
+            "and the last point (methods that take v0 and vf) and stay empty or 0 on the\n"
+            "other rows. Without PATH.csv the built-in example path is planned.\n\n"
+            "methods:\n" + _methods_help()))
     plan.add_argument("csv", nargs="?", metavar="PATH.csv", type=Path,
                       help="path points (default: the built-in example path)")
-    plan.add_argument("--method", choices=METHODS, default="virtual",
+    plan.add_argument("--method", choices=methods.names(), default="virtual",
                       help="interpolation (default: virtual)")
     plan.add_argument("--out", required=True, type=Path, metavar="DIR",
                       help="folder for the two files (created if missing)")
@@ -133,15 +137,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     except UnreachableError as exc:
         if args.csv is None:
             raise
-        raise ValueError(f"{args.csv}{_line_of_point(args.csv, str(exc))}: {exc}") from None
-    v0 = vf = None
+        raise ValueError(f"{args.csv}{_line_of_point(args.csv, exc.point)}: {exc}") from None
+    method = methods.get(args.method)
+    conditions = {}
     if end_velocities is not None and (end_velocities != 0).any():
-        if args.method != "virtual":
-            raise ValueError(f"{args.csv}: the velocity columns are end conditions of the "
-                             f"virtual-point method; use --method virtual or leave them empty")
-        v0 = tool_to_joint_velocity(robot, q[0], end_velocities[0])
-        vf = tool_to_joint_velocity(robot, q[-1], end_velocities[1])
-    traj = plan_trajectory(points.t, q, args.method, robot, v0=v0, vf=vf)
+        if not (method.accepts("v0") and method.accepts("vf")):
+            takers = ", ".join(methods.accepting("v0")) or "none"
+            raise ValueError(f"{args.csv}: the velocity columns are end conditions, which the "
+                             f"{method.name} method does not take; use --method "
+                             f"{' or '.join(takers.split(', '))}, or leave them empty")
+        for key, i in (("v0", 0), ("vf", -1)):
+            what = f"{args.csv}{_line_of_point(args.csv, i % len(points.t))}"
+            conditions[key] = robot.joint_velocity(q[i], end_velocities[i], what=what)
+    traj = plan_trajectory(points.t, q, method.name, robot, **conditions)
     if args.scale_to_limits:
         traj = scale_to_limits(traj, robot)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -154,7 +162,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(f"planned {points.t.size} path points from {source}: {args.method} method, "
           f"elbow {args.elbow}")
     print(f"duration {traj.duration:.3f} s, {segments} segments")
-    delays = traj.parameters.get("delays") if args.method == "trapezoidal" else None
+    delays = traj.parameters.get("delays")
     if delays and max(delays) > 0:
         print(f"the robot's limits lengthen some moves: the last point is reached "
               f"{max(delays):.3f} s late")
@@ -171,14 +179,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_LIMITS
 
 
-def _line_of_point(csv_path: Path, message: str) -> str:
-    """", line N" for the data row of the point a message names ("point 3 …")."""
-    mo = re.search(r"\bpoint (\d+)\b", message)
-    if mo is None:
+def _line_of_point(csv_path: Path, point: int | None) -> str:
+    """", line N" for the data row of point ``point`` (0-based) of a path CSV."""
+    if not isinstance(point, int):
         return ""
     with open(csv_path, newline="", encoding="utf-8-sig") as f:
         lines = [i + 1 for i, row in enumerate(csv.reader(f)) if any(c.strip() for c in row)]
-    i = int(mo.group(1)) + 1                 # skip the header row
+    i = point + 1                            # skip the header row
     return f", line {lines[i]}" if i < len(lines) else ""
 
 

@@ -14,6 +14,10 @@ import numpy as np
 __all__ = [
     "as_finite_array",
     "as_scalar",
+    "as_int",
+    "as_index",
+    "as_choice",
+    "as_instance",
     "as_times",
     "as_path_values",
     "as_per_joint",
@@ -27,7 +31,8 @@ def first_bad_index(mask: np.ndarray) -> tuple[int, ...] | int:
     return int(idx[0]) if idx.size == 1 else tuple(int(i) for i in idx)
 
 
-def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
+def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = None, *,
+                    allow_nan: bool = False) -> np.ndarray:
     """Cast ``value`` to a float array and check that every entry is finite.
 
     Parameters
@@ -38,6 +43,9 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
         What the user passed.
     ndim : int or tuple of int, optional
         Allowed numbers of dimensions.
+    allow_nan : bool
+        Let NaN through (it marks an entry left free, e.g. a path point's
+        velocity that the method computes); infinities are still refused.
 
     Raises
     ------
@@ -56,7 +64,7 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
         if arr.ndim not in allowed:
             want = " or ".join(f"{d}-D" for d in allowed)
             raise ValueError(f"`{name}` must be {want}, got an array of shape {arr.shape}")
-    bad = ~np.isfinite(arr)
+    bad = np.isinf(arr) if allow_nan else ~np.isfinite(arr)
     if bad.any():
         if arr.ndim == 0:
             raise ValueError(f"`{name}` must be a finite number, got {arr[()]}")
@@ -104,6 +112,81 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
     return v
 
 
+def as_int(name: str, value: Any, *, minimum: int | None = None,
+           maximum: int | None = None, what: str | None = None) -> int:
+    """One whole number (a Python ``int``), optionally within ``[minimum, maximum]``.
+
+    A bool, a float (even ``2.0``) or a string is refused: a count or an
+    index given as ``2.7`` is a slip that truncation would hide.
+
+    Parameters
+    ----------
+    what : str, optional
+        What the message says a valid value is (default: "a whole number"
+        with the range), as in "`samples` must be a whole number of at least 2".
+
+    Raises
+    ------
+    ValueError
+        ``"`name` must be <what>, got <value>"``.
+    """
+    if what is None:
+        if minimum is not None and maximum is not None:
+            what = f"a whole number from {minimum} to {maximum}"
+        elif minimum is not None:
+            what = f"a whole number of at least {minimum}"
+        elif maximum is not None:
+            what = f"a whole number of at most {maximum}"
+        else:
+            what = "a whole number"
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
+            or (minimum is not None and value < minimum)
+            or (maximum is not None and value > maximum)):
+        raise ValueError(f"`{name}` must be {what}, got {value!r:.80}")
+    return int(value)
+
+
+def as_index(what: str, value: Any, size: int) -> int:
+    """An index into ``size`` items, ``0 … size - 1``; ``what`` names it ("point index")."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{what} must be an integer, got {value!r:.80}")
+    if not 0 <= value < size:
+        raise ValueError(f"{what} {value} is out of range: valid 0 … {size - 1}")
+    return int(value)
+
+
+def as_choice(name: str, value: Any, choices: Any) -> Any:
+    """One of ``choices`` (compared with ``==``, so strings and ints work alike).
+
+    Raises
+    ------
+    ValueError
+        Listing every valid choice.
+    """
+    choices = tuple(choices)
+    try:
+        ok = any(value == c and type(value) is not bool for c in choices)
+    except Exception:                      # an array compared with == is not a choice
+        ok = False
+    if not ok:
+        listed = ", ".join(repr(c) for c in choices)
+        raise ValueError(f"`{name}` must be one of {listed}; got {value!r:.80}")
+    return value
+
+
+def as_instance(name: str, value: Any, cls: type | tuple[type, ...], what: str) -> Any:
+    """``value`` itself when it is an instance of ``cls``; else a ValueError naming ``what``.
+
+    Parameters
+    ----------
+    what : str
+        How the message names the expected kind, e.g. ``"a scara_lab.Scara"``.
+    """
+    if not isinstance(value, cls):
+        raise ValueError(f"`{name}` must be {what}, got {type(value).__name__}")
+    return value
+
+
 def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
     """Path-point times: 1-D, finite, at least ``min_points`` and strictly increasing."""
     t = as_finite_array(name, value, ndim=1)
@@ -120,9 +203,10 @@ def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
     return t
 
 
-def as_path_values(name: str, value: Any, n: int, t_name: str = "t") -> np.ndarray:
-    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite."""
-    q = as_finite_array(name, value, ndim=(1, 2))
+def as_path_values(name: str, value: Any, n: int, t_name: str = "t", *,
+                   allow_nan: bool = False) -> np.ndarray:
+    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite (or NaN if allowed)."""
+    q = as_finite_array(name, value, ndim=(1, 2), allow_nan=allow_nan)
     if q.shape[0] != n:
         raise ValueError(
             f"`{name}` must have one row per time in `{t_name}` ({n}), got shape {q.shape}"

@@ -19,7 +19,7 @@ def core_modules():
 
 def test_core_imports_no_gui_libraries():
     names = core_modules()
-    assert "scara_lab.trajectories.splines" in names and "scara_lab.robot.scara" in names
+    assert "scara_lab.trajectories.virtual_points" in names and "scara_lab.robot.scara" in names
     code = (
         "import importlib, sys\n"
         f"for name in {names!r}:\n"

@@ -22,7 +22,7 @@ from scara_lab import (ControllerFileError, Scara, Trajectory, example_path, joi
                        time_scaled, trapezoidal, virtual_point_spline, write_coefficient_file,
                        write_reference_file)
 from scara_lab.controller_files import files
-from scara_lab.trajectories.plan import trapezoidal_path
+from scara_lab import trapezoidal_path
 
 ROBOT = Scara()
 PATH = example_path()
@@ -95,11 +95,13 @@ def test_coefficient_round_trip_is_bit_for_bit(tmp_path, kind, bare):
     path = write_coefficient_file(tmp_path / "coefficients.txt", traj, bare=bare)
     back = read_coefficient_file(path)
     assert isinstance(back, PPoly) and isinstance(back, Trajectory)
-    np.testing.assert_array_equal(back.c, traj.c)
+    # A piecewise quadratic (the trapezoid) goes to the paper's cubic layout with a3 = 0.
+    padded = np.concatenate([np.zeros((4 - traj.c.shape[0],) + traj.c.shape[1:]), traj.c])
+    np.testing.assert_array_equal(back.c, padded if traj.c.shape[0] < 4 else traj.c)
     np.testing.assert_allclose(back.x, traj.x, rtol=0, atol=16 * np.finfo(float).eps * 4)
     t = np.linspace(traj.x[0], traj.x[-1], 1001)
     np.testing.assert_allclose(exact(back, t), exact(traj, t), rtol=1e-15, atol=1e-15)
-    assert back.method == ("piecewise-cubic" if bare else traj.method)
+    assert back.method == ("piecewise-polynomial" if bare else traj.method)
     if not bare:
         assert back.parameters == traj.parameters
 
@@ -541,7 +543,8 @@ def test_valid_files_are_always_accepted(tmp_path, args, bare):
     t = tick_times(traj)
     assert np.all(np.abs(ref.positions - exact(traj, t)) <= REL * np.abs(exact(traj, t)) + 1e-14)
     back = read_coefficient_file(write_coefficient_file(tmp_path / "c.txt", traj, bare=bare))
-    np.testing.assert_array_equal(back.c, traj.c)
+    np.testing.assert_array_equal(back.c[-traj.c.shape[0]:], traj.c)
+    assert not back.c[:-traj.c.shape[0]].any()       # a quadratic comes back with a3 = 0
 
 
 @given(trajectory_args, st.integers(0, 10**9), st.integers(0, 7), st.integers(0, 11),

@@ -2,10 +2,12 @@
 
 import numpy as np
 import pytest
+from scipy.interpolate import PPoly
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scara_lab import minimum_time, sample, trapezoidal
+from scara_lab import (Scara, check_limits, example_path, joint_path, minimum_time, peak_values,
+                       sample, trapezoidal, trapezoidal_path)
 
 
 def test_classic_trapezoid_closed_form():
@@ -103,3 +105,58 @@ def test_short_move_has_no_sliver_of_cruise():
         assert float(m(m.duration)) == pytest.approx(d, rel=1e-14)
     m = trapezoidal([0.0, 0.0], [0.3, 0.1], vmax=1.0, amax=2.0)
     assert np.diff(m.x).min() > 1e-3
+
+
+ROBOT = Scara()
+PATH = example_path()
+Q = joint_path(PATH.t, PATH.poses, ROBOT)
+
+
+# ---------------------------------------------------------------------------- trapezoidal path
+def test_trapezoidal_path_stops_at_every_point_on_time():
+    traj = trapezoidal_path(PATH.t, Q, ROBOT)
+    assert traj.method == "trapezoidal"
+    assert traj.parameters["durations"] == pytest.approx(np.diff(PATH.t).tolist())
+    assert traj.parameters["delays"] == pytest.approx([0.0] * len(PATH.t))
+    np.testing.assert_allclose(PPoly.__call__(traj, PATH.t), Q, atol=1e-12)
+    np.testing.assert_allclose(PPoly.__call__(traj, PATH.t, 1), 0.0, atol=1e-12)
+    assert check_limits(traj, ROBOT) == []
+    # Thirds: all joints cruise over the middle third at 1.5 D / T.
+    for i in range(len(PATH.t) - 1):
+        t0, t1 = PATH.t[i], PATH.t[i + 1]
+        T = t1 - t0
+        for frac in (0.4, 0.5, 0.6):
+            np.testing.assert_allclose(PPoly.__call__(traj, t0 + frac * T, 1),
+                                       1.5 * (Q[i + 1] - Q[i]) / T, atol=1e-12)
+        # ... and switch together, at T/3 and 2T/3.
+        np.testing.assert_allclose(PPoly.__call__(traj, t0 + T / 6, 2),
+                                   4.5 * (Q[i + 1] - Q[i]) / T**2, atol=1e-9)
+
+
+def test_trapezoidal_path_lengthens_moves_the_limits_forbid():
+    fast_t = PATH.t * 0.1
+    traj = trapezoidal_path(fast_t, Q, ROBOT)
+    delays = np.array(traj.parameters["delays"])
+    assert delays[-1] > 0 and np.all(np.diff(delays) >= -1e-15)
+    assert check_limits(traj, ROBOT) == []
+    # A lengthened move takes its shortest time: one joint reaches one limit.
+    peaks = peak_values(traj)
+    ratio = max(np.max(peaks["velocity"] / ROBOT.velocity_limits),
+                np.max(peaks["acceleration"] / ROBOT.acceleration_limits))
+    assert ratio == pytest.approx(1.0, abs=1e-9)
+    np.testing.assert_allclose(PPoly.__call__(traj, traj.parameters["arrival_times"]), Q,
+                               atol=1e-12)
+
+
+def test_trapezoidal_path_dwells_when_nothing_moves():
+    q = np.array([Q[0], Q[0], Q[1]])
+    traj = trapezoidal_path([0.0, 0.5, 1.5], q, ROBOT)
+    np.testing.assert_allclose(PPoly.__call__(traj, np.linspace(0, 0.5, 11)), Q[0][None, :].repeat(
+        11, axis=0), atol=1e-15)
+
+
+def test_trapezoidal_path_checks_its_input():
+    with pytest.raises(ValueError, match="strictly increasing"):
+        trapezoidal_path([0.0, 0.0], Q[:2])
+    with pytest.raises(ValueError, match="4 joint columns"):
+        trapezoidal_path([0.0, 1.0], [0.0, 1.0])

@@ -149,3 +149,24 @@ def test_joint_path_bad_times():
         joint_path(np.array([0, 1, 1, 2, 3, 4.0]), path.poses)
     with pytest.raises(ValueError, match=r"`poses` must have shape \(len\(t\), 4\)"):
         joint_path(path.t, path.poses[:, :3])
+
+
+ROBOT = robot
+Q = joint_path(example_path().t, example_path().poses, ROBOT)
+
+
+# ---------------------------------------------------------------------------- Jacobian
+def test_joint_velocity_against_finite_differences_of_the_kinematics():
+    rng = np.random.default_rng(3)
+    for q, p_rate in zip(Q, rng.normal(size=(len(Q), 4))):
+        qd = ROBOT.joint_velocity(q, p_rate)
+        eps = 1e-6
+        numeric = (ROBOT.fk(q + eps * qd) - ROBOT.fk(q - eps * qd)) / (2 * eps)
+        np.testing.assert_allclose(numeric, p_rate, atol=1e-8)
+
+
+def test_joint_velocity_at_a_singularity():
+    with pytest.raises(ValueError, match="singular"):
+        ROBOT.joint_velocity([0.3, 0.0, 0.1, 0.0], [0.1, 0, 0, 0])
+    with pytest.raises(ValueError, match="4 values"):
+        ROBOT.joint_velocity([0.3, 0.5, 0.1], [0.1, 0, 0, 0])

@@ -46,7 +46,7 @@ from scipy.interpolate import PPoly
 
 from .._validate import as_finite_array
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
-from ..trajectories.splines import Trajectory
+from ..trajectories import Trajectory
 from ..trajectories.timing import check_limits, sample
 
 __all__ = [
@@ -810,14 +810,10 @@ def read_coefficient_file(path: str | os.PathLike, robot: Scara | None = None) -
             raise ControllerFileError(
                 f"the segments last {total!r} s in all, the header says {header['duration']!r} s",
                 path=path, line=1, reason="header")
-    method = "piecewise-cubic" if header is None else header["method"]
-    traj = Trajectory.from_coefficients(c, x, method, {} if header is None else
-                                        header["parameters"])
-    if method == "virtual" and "t_virtual" in traj.parameters:
-        tv = np.asarray(traj.parameters["t_virtual"], dtype=float)
-        if tv.shape == (2,) and np.all(np.isfinite(tv)):
-            traj.virtual_times = tv
-            traj.virtual_positions = PPoly.__call__(traj, tv)
+    if header is None:
+        traj = Trajectory(c, x)
+    else:
+        traj = Trajectory(c, x, header["method"], header["parameters"])
     if robot is not None:
         bad = check_limits(traj, robot)
         if bad:

@@ -1,24 +1,28 @@
-"""The model behind the natural-vs-virtual comparison app (notebook 05).
+"""The model behind the comparison app (notebook 05): two or more methods on one path.
 
 Pure logic, no plotting and no widgets: the state the sliders of
-:class:`scara_lab.course.widgets.ComparisonApp` edit, the recomputation of both
-splines of section 2 of the paper, and the readouts that app shows.  Every
+:class:`scara_lab.course.widgets.ComparisonApp` edit, the recomputation of
+the compared methods (by default the two splines of section 2 of the paper,
+any registered ones on request), and the readouts that app shows.  Every
 number the app displays comes from :meth:`ComparisonModel.result`, so the
 tests check it without a GUI.
 
 The state is a joint path (the course's :func:`~scara_lab.example_path` by
 default), one *chosen* joint whose positions and end conditions the sliders
 move, and the placement of the two virtual points as fractions of the first
-and last intervals.  Each change recomputes, for all four joints,
+and last intervals.  Each change recomputes, for all four joints, every
+compared method of :mod:`scara_lab.methods` (by default
 
 * the natural spline (zero end accelerations, end velocities left to the
   data), and
 * the virtual-point spline of Sciavicco & Siciliano (imposed end velocities
-  and accelerations, section 2 of the paper),
+  and accelerations, section 2 of the paper)),
 
-and their readouts: the chosen joint's end velocities and accelerations, the
-peak ``|q̇|`` and ``|q̈|`` of every joint (exact, from the coefficients) and
-the limit violations found by :func:`scara_lab.check_limits`.
+each given the conditions it accepts (the end conditions ``v0``, ``vf``,
+``a0``, ``af`` and the virtual times), and their readouts: the chosen
+joint's end velocities and accelerations, the peak ``|q̇|`` and ``|q̈|`` of
+every joint (exact, from the coefficients) and the limit violations found by
+:func:`scara_lab.check_limits`.
 
 Indices are 0-based, as in the core's error messages (``t[0]`` is the
 first path point).
@@ -32,16 +36,21 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import as_finite_array, as_path_values, as_per_joint, as_scalar, as_times
+from .._validate import (as_finite_array, as_index, as_int, as_path_values, as_per_joint,
+                         as_scalar, as_times)
 from ..robot.path import example_path, joint_path
-from ..robot.scara import JOINT_NAMES, Scara
-from ..trajectories.splines import Trajectory, natural_spline, virtual_point_spline
+from ..robot.scara import JOINT_NAMES, Scara, as_robot
+from ..trajectories import Trajectory, methods
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
-__all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "METHODS"]
+__all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "DEFAULT_METHODS",
+           "END_CONDITIONS"]
 
-#: The two solutions compared, in display order.
-METHODS = ("natural", "virtual")
+#: The methods compared unless told otherwise, in display order: section 2's two splines.
+DEFAULT_METHODS = ("natural", "virtual")
+
+#: The end conditions the sliders impose, on every compared method that takes them.
+END_CONDITIONS = ("v0", "vf", "a0", "af")
 
 #: Default number of plotted samples per curve: enough for a smooth cubic on
 #: a screen, few enough that a slider update stays far below a redraw.
@@ -55,7 +64,7 @@ class SplineReadout:
     Attributes
     ----------
     method : str
-        ``"natural"`` or ``"virtual"``.
+        The method's registry name.
     joint : int
         The chosen joint the end values refer to.
     v_start, v_end : float
@@ -97,14 +106,21 @@ class ComparisonResult:
         The chosen joint.
     t_points, q_points : ndarray, shape (n,)
         Times and chosen-joint positions of the path points.
+    methods : tuple of str
+        The compared methods, in display order (the keys of the dicts below).
     trajectories : dict of str to Trajectory
-        ``"natural"`` and ``"virtual"``, each with all four joints.
+        One per method, each with all four joints.
     curves : dict of str to (t, q, qd, qdd)
-        Samples of the chosen joint on a uniform grid, for plotting.
+        Samples of the chosen joint on a uniform grid over each trajectory,
+        for plotting.
     readouts : dict of str to SplineReadout
     virtual_times : ndarray, shape (2,)
-    virtual_positions : ndarray, shape (2,)
-        The chosen joint's positions at the virtual points.
+        Where the virtual points sit (for the methods that have them).
+    virtual_method : str or None
+        The first compared method that has virtual points (the one the
+        virtual points are drawn on), or None.
+    virtual_positions : ndarray, shape (2,), or None
+        The chosen joint's positions at the virtual points of that method.
     revision : int
         Counts the recomputations of the model (starts at 1).
     """
@@ -112,16 +128,18 @@ class ComparisonResult:
     joint: int
     t_points: np.ndarray
     q_points: np.ndarray
+    methods: tuple[str, ...]
     trajectories: dict[str, Trajectory]
     curves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
     readouts: dict[str, SplineReadout]
     virtual_times: np.ndarray
-    virtual_positions: np.ndarray
+    virtual_method: str | None
+    virtual_positions: np.ndarray | None
     revision: int
 
 
 class ComparisonModel:
-    """State and recomputation of the natural-vs-virtual comparison.
+    """State and recomputation of the comparison of two or more methods.
 
     Parameters
     ----------
@@ -135,8 +153,8 @@ class ComparisonModel:
     joint : int
         The chosen joint (0 … 3: θ1, θ2, d3, θ4).
     v0, vf, a0, af : float or array_like, shape (4,)
-        End conditions imposed on the virtual-point spline (rest-to-rest by
-        default).
+        End conditions imposed on every compared method that takes them (the
+        virtual-point spline; rest-to-rest by default).
     virtual_fractions : (float, float), optional
         Where the virtual points sit: ``t_a = t[0] + f_a (t[1] - t[0])`` and
         ``t_b = t[-2] + f_b (t[-1] - t[-2])``, each fraction in (0, 1).  Kept
@@ -145,6 +163,9 @@ class ComparisonModel:
         points, as :func:`scara_lab.default_virtual_times`.
     samples : int
         Samples per plotted curve.
+    methods : sequence of str
+        Two or more registered method names (:func:`scara_lab.methods.names`),
+        in display order.  Default :data:`DEFAULT_METHODS`.
 
     Examples
     --------
@@ -167,10 +188,10 @@ class ComparisonModel:
         af: Any = 0.0,
         virtual_fractions: tuple[float, float] | None = None,
         samples: int = DEFAULT_SAMPLES,
+        methods: Any = DEFAULT_METHODS,
     ) -> None:
-        self.robot = Scara() if robot is None else robot
-        if not isinstance(self.robot, Scara):
-            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(self.robot).__name__}")
+        self.robot = as_robot(robot)
+        self._methods = _check_methods(methods)
         if t is None and q is None:
             path = example_path()
             t, q = path.t, joint_path(path.t, path.poses, self.robot)
@@ -184,7 +205,7 @@ class ComparisonModel:
         self._q = q.copy()
         self._joint = _check_joint(joint)
         self._ends = {name: as_per_joint(name, v, (4,))
-                      for name, v in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))}
+                      for name, v in zip(END_CONDITIONS, (v0, vf, a0, af))}
         if virtual_fractions is None:
             virtual_fractions = (0.5, 0.5) if t.size > 2 else (1.0 / 3.0, 2.0 / 3.0)
         self._fractions = _check_fractions(virtual_fractions, t.size)
@@ -214,6 +235,15 @@ class ComparisonModel:
         return self._joint
 
     @property
+    def methods(self) -> tuple[str, ...]:
+        """The compared methods, in display order."""
+        return self._methods
+
+    def takes(self, condition: str) -> tuple[str, ...]:
+        """Which of the compared methods take ``condition`` (e.g. ``"v0"``, ``"t_virtual"``)."""
+        return tuple(m for m in self._methods if methods.get(m).accepts(condition))
+
+    @property
     def virtual_fractions(self) -> tuple[float, float]:
         """Placement of the virtual points in their intervals."""
         return self._fractions
@@ -234,6 +264,17 @@ class ComparisonModel:
         return self._result
 
     # ------------------------------------------------------------------ edits
+    def set_methods(self, names: Any) -> ComparisonResult:
+        """Compare other methods (two or more registered names, in display order)."""
+        new = _check_methods(names)
+        old = self._methods
+        self._methods = new
+        try:
+            return self._recompute()
+        except Exception:
+            self._methods = old
+            raise
+
     def set_joint(self, joint: int) -> ComparisonResult:
         """Choose the joint the sliders and plots refer to."""
         self._joint = _check_joint(joint)
@@ -273,7 +314,7 @@ class ComparisonModel:
     def set_end_conditions(self, v0: float | None = None, vf: float | None = None,
                            a0: float | None = None, af: float | None = None,
                            joint: int | None = None) -> ComparisonResult:
-        """Impose end velocities / accelerations on one joint of the virtual-point spline.
+        """Impose end velocities / accelerations on one joint (of the methods that take them).
 
         Arguments left at ``None`` keep their value.
         """
@@ -294,11 +335,7 @@ class ComparisonModel:
 
     # ------------------------------------------------------------------ compute
     def _check_index(self, i: int) -> int:
-        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
-            raise ValueError(f"point index must be an integer, got {i!r}")
-        if not 0 <= i < self.n_points:
-            raise ValueError(f"point index {i} is out of range: valid 0 … {self.n_points - 1}")
-        return int(i)
+        return as_index("point index", i, self.n_points)
 
     def _recompute(self, t: np.ndarray | None = None, q: np.ndarray | None = None,
                    ends: dict[str, np.ndarray] | None = None,
@@ -323,20 +360,24 @@ class ComparisonModel:
                  fractions: tuple[float, float]) -> ComparisonResult:
         j = self._joint
         tv = _virtual_times(t, fractions)
-        e = self._ends
-        trajs = {
-            "natural": natural_spline(t, q),
-            "virtual": virtual_point_spline(t, q, e["v0"], e["vf"], e["a0"], e["af"], tv),
-        }
-        grid = np.linspace(t[0], t[-1], self.samples)
+        given = dict(self._ends, t_virtual=tv)
+        trajs: dict[str, Trajectory] = {}
+        for name in self._methods:
+            m = methods.get(name)
+            trajs[name] = m(t, q, robot=self.robot,
+                            **{k: v for k, v in given.items() if m.accepts(k)})
         curves, readouts = {}, {}
+        virtual_method = virtual_positions = None
         for name, traj in trajs.items():
             # Only the chosen joint is plotted: evaluate its column alone,
-            # with scipy's compiled evaluator.
-            one = PPoly.construct_fast(traj.c[:, :, j], traj.x)
+            # with scipy's compiled evaluator, over the trajectory's own span
+            # (a method may reach the last point later, e.g. trapezoidal moves).
+            grid = np.linspace(traj.x[0], traj.x[-1], self.samples)
+            one = PPoly(traj.c[:, :, j], traj.x)
             curves[name] = (grid, one(grid), one(grid, 1), one(grid, 2))
             peaks = peak_values(traj)
-            ends = traj(np.array([t[0], t[-1]]), 1)[:, j], traj(np.array([t[0], t[-1]]), 2)[:, j]
+            span = traj.x[[0, -1]]
+            ends = one(span, 1), one(span, 2)
             readouts[name] = SplineReadout(
                 method=name,
                 joint=j,
@@ -349,16 +390,20 @@ class ComparisonModel:
                 violations=tuple(check_limits(traj, self.robot)),
                 duration=traj.duration,
             )
+            if virtual_method is None and traj.virtual_positions is not None:
+                virtual_method, virtual_positions = name, traj.virtual_positions[:, j].copy()
         self._revision += 1
         return ComparisonResult(
             joint=j,
             t_points=t.copy(),
             q_points=q[:, j].copy(),
+            methods=self._methods,
             trajectories=trajs,
             curves=curves,
             readouts=readouts,
             virtual_times=tv,
-            virtual_positions=trajs["virtual"].virtual_positions[:, j].copy(),
+            virtual_method=virtual_method,
+            virtual_positions=virtual_positions,
             revision=self._revision,
         )
 
@@ -370,16 +415,29 @@ def _virtual_times(t: np.ndarray, fractions: tuple[float, float]) -> np.ndarray:
 
 def check_samples(samples: Any) -> int:
     """Samples per plotted curve: a whole number, at least 2 (shared with the teach-in)."""
-    if isinstance(samples, (bool, np.bool_)) or not isinstance(samples, (int, np.integer)) \
-            or samples < 2:
-        raise ValueError(f"`samples` must be a whole number of at least 2, got {samples!r}")
-    return int(samples)
+    return as_int("samples", samples, minimum=2, what="a whole number of at least 2")
 
 
 def _check_joint(joint: Any) -> int:
-    if isinstance(joint, bool) or not isinstance(joint, (int, np.integer)) or not 0 <= joint < 4:
-        raise ValueError(f"`joint` must be 0, 1, 2 or 3 ({', '.join(JOINT_NAMES)}), got {joint!r}")
-    return int(joint)
+    return as_int("joint", joint, minimum=0, maximum=3,
+                  what=f"0, 1, 2 or 3 ({', '.join(JOINT_NAMES)})")
+
+
+def _check_methods(names: Any) -> tuple[str, ...]:
+    if isinstance(names, str):
+        raise ValueError(f"`methods` must be two or more method names, e.g. "
+                         f"{DEFAULT_METHODS!r}; got the single string {names!r}")
+    try:
+        out = tuple(names)
+    except TypeError:
+        raise ValueError(f"`methods` must be a sequence of method names, got "
+                         f"{type(names).__name__}") from None
+    for name in out:
+        methods.get(name)                          # names the registered ones when unknown
+    if len(out) < 2 or len(set(out)) != len(out):
+        raise ValueError(f"`methods` must be two or more different registered methods "
+                         f"({', '.join(methods.names())}), got {out!r}")
+    return out
 
 
 def _check_fractions(fractions: Any, n: int) -> tuple[float, float]:

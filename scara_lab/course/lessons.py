@@ -6,7 +6,7 @@ inverse kinematics (notebook 01), a sequence of point-to-point moves that
 stops at every path point and the fastest uniform time scaling (notebook 02),
 and the spline's equations written out as dense matrices (notebook 03).
 
-The matrices here are assembled *independently* of :mod:`scara_lab.trajectories.splines`
+The matrices here are assembled *independently* of :mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points`
 (condition by condition, as a textbook writes them), so that a notebook can
 solve them densely and compare with the banded solver and with scipy.
 
@@ -24,7 +24,7 @@ from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
 from ..robot.path import PathPoints
 from ..trajectories.point_to_point import trapezoidal
 from ..robot.scara import Elbow, Scara
-from ..trajectories.splines import Trajectory
+from ..trajectories import Trajectory
 from ..trajectories.timing import peak_values, time_scaled
 
 __all__ = [

@@ -37,7 +37,7 @@ from scipy.interpolate import PPoly
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints, example_path
 from ..robot.scara import JOINT_UNITS, Scara
-from ..trajectories.splines import Trajectory
+from ..trajectories import Trajectory
 
 if TYPE_CHECKING:                      # the controller is imported when a run is drawn
     from ..robot_side.controller import RunRecord

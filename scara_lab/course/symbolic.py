@@ -37,7 +37,7 @@ The derivation (:func:`derive_system`)
    (row i belongs to knot i+1) and its scaling (the interior diagonal is
    ``2(Δt_i + Δt_{i+1})`` and b carries the factor 6).
 
-The derivation uses nothing of :mod:`scara_lab.trajectories.splines` (only
+The derivation uses nothing of :mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points` (only
 :func:`numeric_system` borrows its input checks and default virtual times);
 the tests compare :func:`numeric_system` with
 :func:`scara_lab.virtual_point_spline`.
@@ -793,7 +793,7 @@ def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 
     >>> s.A.shape, s.knots.tolist()
     ((3, 3), [0.0, 0.5, 1.0, 1.5, 2.0])
     """
-    from ..trajectories.splines import _check_virtual_times, default_virtual_times
+    from ..trajectories.virtual_points import _check_virtual_times, default_virtual_times
 
     if source not in ("derived", "printed"):
         raise ValueError(f"`source` must be 'derived' or 'printed', got {source!r}")

@@ -27,7 +27,7 @@ from .._validate import as_scalar
 from .compare import check_samples
 from ..robot.path import PathPoints, example_path, joint_path
 from ..robot.scara import Elbow, Scara
-from ..trajectories.splines import Trajectory, natural_spline, virtual_point_spline
+from ..trajectories import Trajectory, natural_spline, virtual_point_spline
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["TeachInModel", "TeachResult", "TEACH_METHODS"]

@@ -28,7 +28,7 @@ import numpy as np
 from ..robot.path import example_path, joint_path
 from ..trajectories.point_to_point import trapezoidal
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
-from ..trajectories.splines import virtual_point_spline
+from ..trajectories import virtual_point_spline
 from ..trajectories.timing import scale_to_limits
 from ._framework import Case, CheckResult, Mismatch, Part, _finish, case_rng, fmt, run_check
 

@@ -23,7 +23,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..trajectories.splines import natural_spline
+from ..trajectories import natural_spline
 from ._framework import Case, CheckResult, Mismatch, Part, _finish, case_rng, fmt, run_check
 
 __all__ = ["check_verify_reference_file"]

@@ -21,7 +21,7 @@ from typing import Any, Callable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..trajectories.splines import natural_spline, virtual_point_spline
+from ..trajectories import natural_spline, virtual_point_spline
 from ._framework import (Case, CheckResult, Mismatch, Part, as_numbers, case_rng, close, fmt,
                          run_check)
 

@@ -17,13 +17,14 @@ illustrative values for a mid-size industrial SCARA with 0.6 m reach.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from .._validate import as_finite_array
 
-__all__ = ["Scara", "UnreachableError", "JOINT_NAMES", "JOINT_UNITS"]
+__all__ = ["Scara", "UnreachableError", "JOINT_NAMES", "JOINT_UNITS", "POSE_NAMES", "as_robot",
+           "SINGULARITY_SIN"]
 
 JOINT_NAMES = ("theta1", "theta2", "d3", "theta4")
 JOINT_UNITS = ("rad", "rad", "m", "rad")
@@ -33,14 +34,31 @@ Elbow = Literal["right", "left"]
 
 
 class UnreachableError(ValueError):
-    """A Cartesian pose the robot cannot reach (names the point and the reason)."""
+    """A Cartesian pose the robot cannot reach (names the point and the reason).
+
+    Attributes
+    ----------
+    point : int or tuple of int or None
+        Index of the offending point (as in the message), when there is one,
+        so that a caller can name the line of a file it came from.
+    """
+
+    def __init__(self, message: str, point: int | tuple[int, ...] | None = None) -> None:
+        super().__init__(message)
+        self.point = point
+
+
+#: The planar Jacobian of a SCARA is singular where ``sin θ2 = 0`` (arm
+#: stretched or folded).  Below this ``|sin θ2|`` (0.57° from it) a tool
+#: velocity needs joint rates about 1/(l2 |sin θ2|) > 360 per m/s: refused.
+SINGULARITY_SIN = 1e-2
 
 
 def _default_joint_limits() -> np.ndarray:
     return np.array([[-2.5, 2.5], [-2.6, 2.6], [0.0, 0.20], [-2 * np.pi, 2 * np.pi]])
 
 
-@dataclass
+@dataclass(eq=False)
 class Scara:
     """Parameters and kinematics of a 4-axis SCARA.
 
@@ -106,6 +124,12 @@ class Scara:
                 raise ValueError(f"`{name}` must be 4 positive numbers, got {v.tolist()}")
             setattr(self, name, v)
 
+    def __eq__(self, other: object) -> bool:
+        """Same link lengths and limits (the dataclass's own ``==`` compared arrays)."""
+        if not isinstance(other, Scara):
+            return NotImplemented
+        return self.parameters() == other.parameters()
+
     # ------------------------------------------------------------------ kinematics
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics: joints ``(..., 4)`` to poses ``(..., 4)``."""
@@ -157,7 +181,7 @@ class Scara:
             raise UnreachableError(
                 f"point {_fmt(i)} (x={float(x[i]):.4g} m, y={float(y[i]):.4g} m) is outside the "
                 f"reachable annulus: r = {r:.4g} m, valid {abs(self.l1 - self.l2):.4g} m ≤ r ≤ "
-                f"{self.l1 + self.l2:.4g} m"
+                f"{self.l1 + self.l2:.4g} m", point=_point(i)
             )
         t2 = np.arccos(np.clip(c2, -1.0, 1.0))
         if elbow == "left":
@@ -169,6 +193,99 @@ class Scara:
         if check_limits:
             self.check_joint_limits(q, what="point")
         return q
+
+    # ------------------------------------------------------------------ differential kinematics
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        r"""The Jacobian ``J(q) = ∂(x, y, z, φ)/∂(θ1, θ2, d3, θ4)``, shape (..., 4, 4).
+
+        Differentiating the kinematics of the module docstring::
+
+            ẋ = -(l1 s1 + l2 s12) θ̇1 - l2 s12 θ̇2
+            ẏ =  (l1 c1 + l2 c12) θ̇1 + l2 c12 θ̇2
+            ż = ḋ3,   φ̇ = θ̇1 + θ̇2 + θ̇4
+
+        Its determinant is ``l1 l2 sin θ2``.
+        """
+        q = self._joints("q", q)
+        t1, t2 = q[..., 0], q[..., 1]
+        s1, c1 = np.sin(t1), np.cos(t1)
+        s12, c12 = np.sin(t1 + t2), np.cos(t1 + t2)
+        J = np.zeros(q.shape[:-1] + (4, 4))
+        J[..., 0, 0] = -(self.l1 * s1 + self.l2 * s12)
+        J[..., 0, 1] = -self.l2 * s12
+        J[..., 1, 0] = self.l1 * c1 + self.l2 * c12
+        J[..., 1, 1] = self.l2 * c12
+        J[..., 2, 2] = 1.0
+        J[..., 3, [0, 1, 3]] = 1.0
+        return J
+
+    def jacobian_rate(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """``J̇(q, q̇)``, the time derivative of :meth:`jacobian`, shape (..., 4, 4)."""
+        q, qd = self._joints("q", q), self._joints("qd", qd)
+        t1, t2 = q[..., 0], q[..., 1]
+        w1, w12 = qd[..., 0], qd[..., 0] + qd[..., 1]
+        c1, s1 = np.cos(t1), np.sin(t1)
+        c12, s12 = np.cos(t1 + t2), np.sin(t1 + t2)
+        Jd = np.zeros(np.broadcast_shapes(q.shape, qd.shape)[:-1] + (4, 4))
+        Jd[..., 0, 0] = -(self.l1 * c1 * w1 + self.l2 * c12 * w12)
+        Jd[..., 0, 1] = -self.l2 * c12 * w12
+        Jd[..., 1, 0] = -(self.l1 * s1 * w1 + self.l2 * s12 * w12)
+        Jd[..., 1, 1] = -self.l2 * s12 * w12
+        return Jd
+
+    def joint_velocity(self, q: np.ndarray, pose_velocity: np.ndarray,
+                       what: str = "the configuration") -> np.ndarray:
+        r"""Joint rates ``q̇ = J⁻¹ ṗ`` that give the tool velocity ``ṗ = (ẋ, ẏ, ż, φ̇)`` at ``q``.
+
+        Parameters
+        ----------
+        q : array_like, shape (4,)
+            The joint positions.
+        pose_velocity : array_like, shape (4,)
+            ``(ẋ, ẏ, ż, φ̇)`` in m/s and rad/s.
+        what : str
+            How a message names ``q`` (e.g. ``"point 3"``).
+
+        Raises
+        ------
+        ValueError
+            Near a singular configuration (arm stretched or folded,
+            ``|sin θ2| <`` :data:`SINGULARITY_SIN`) when the planar tool velocity
+            is not zero: no joint rates of sensible size give it there.
+        """
+        q = self._joints("q", q, ndim=1)
+        p = self._joints("pose_velocity", pose_velocity, ndim=1)
+        self._check_regular(q, p, what)
+        return np.linalg.solve(self.jacobian(q), p)
+
+    def joint_acceleration(self, q: np.ndarray, qd: np.ndarray, pose_acceleration: np.ndarray,
+                           what: str = "the configuration") -> np.ndarray:
+        r"""Joint accelerations ``q̈ = J⁻¹ (p̈ − J̇ q̇)`` for the tool acceleration ``p̈`` at ``(q, q̇)``.
+
+        Raises
+        ------
+        ValueError
+            Near a singular configuration, as :meth:`joint_velocity`.
+        """
+        q = self._joints("q", q, ndim=1)
+        qd = self._joints("qd", qd, ndim=1)
+        a = self._joints("pose_acceleration", pose_acceleration, ndim=1)
+        rhs = a - self.jacobian_rate(q, qd) @ qd
+        self._check_regular(q, rhs, what)
+        return np.linalg.solve(self.jacobian(q), rhs)
+
+    def _check_regular(self, q: np.ndarray, planar: np.ndarray, what: str) -> None:
+        if abs(np.sin(q[1])) < SINGULARITY_SIN and np.any(planar[:2] != 0):
+            raise ValueError(f"{what}: θ2 = {q[1]:.4g} rad is (near) a singular configuration "
+                             f"(|sin θ2| < {SINGULARITY_SIN:g}, the arm stretched or folded): no "
+                             f"joint rates of sensible size give a planar tool velocity there")
+
+    def _joints(self, name: str, value: Any, ndim: int | None = None) -> np.ndarray:
+        v = as_finite_array(name, value, ndim=ndim)
+        if v.shape[-1:] != (4,):
+            raise ValueError(f"`{name}` must be 4 values (θ1, θ2, d3, θ4 or x, y, z, φ), "
+                             f"got shape {v.shape}")
+        return v
 
     def check_joint_limits(self, q: np.ndarray, what: str = "point") -> None:
         """Raise :class:`UnreachableError` for the first joint value beyond its limit."""
@@ -189,7 +306,7 @@ class Scara:
                     f"[{lo[j]:.4g}, {hi[j]:.4g}] {unit}"
                 )
             where = f"{what} {_fmt(tuple(pt))}"
-            raise UnreachableError(f"{where}: {reason}")
+            raise UnreachableError(f"{where}: {reason}", point=_point(tuple(pt)))
 
     # ------------------------------------------------------------------ workspace
     @property
@@ -261,6 +378,22 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 def _index(mask: np.ndarray):
     idx = np.argwhere(np.atleast_1d(mask))[0]
     return tuple(int(v) for v in idx) if mask.ndim else ()
+
+
+def _point(i) -> int | tuple[int, ...]:
+    """A point index as an int for 1-D data (0 for a single pose)."""
+    if i == ():
+        return 0
+    return int(i[0]) if isinstance(i, tuple) and len(i) == 1 else i
+
+
+def as_robot(robot: Any, name: str = "robot") -> "Scara":
+    """``Scara()`` for None, the robot itself when it is a :class:`Scara`, else a ValueError."""
+    if robot is None:
+        return Scara()
+    if not isinstance(robot, Scara):
+        raise ValueError(f"`{name}` must be a scara_lab.Scara, got {type(robot).__name__}")
+    return robot
 
 
 def _fmt(i) -> str:

@@ -2,8 +2,8 @@
 
 Each joint accelerates at a constant rate, cruises, and decelerates at the
 same rate; all joints start and finish together.  The result is a
-:class:`~scara_lab.trajectories.splines.Trajectory` (cubic coefficients with a zero cubic
-term) so that it samples and exports like the splines.
+:class:`~.trajectory.Trajectory` of degree 2 (piecewise quadratic) that
+samples and exports like the splines.
 """
 
 from __future__ import annotations
@@ -12,10 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_finite_array, as_per_joint
-from .splines import Trajectory
+from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from ..robot.scara import Scara
+from . import methods
+from .trajectory import Trajectory
 
-__all__ = ["trapezoidal", "minimum_time"]
+__all__ = ["trapezoidal", "minimum_time", "trapezoidal_path"]
 
 
 def minimum_time(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
@@ -51,7 +53,7 @@ def trapezoidal(
     Returns
     -------
     Trajectory
-        Piecewise quadratic (as cubic coefficients), starting at t = 0.
+        Piecewise quadratic (degree 2), starting at t = 0.
 
     Raises
     ------
@@ -108,9 +110,9 @@ def trapezoidal(
                                  f"valid duration ≥ {t_min:.6g} s")
 
     if T == 0:
-        c = np.zeros((4, 1) + shape)
-        c[3] = q0
-        return Trajectory.from_coefficients(c, np.array([0.0, 0.0]), "trapezoidal",
+        c = np.zeros((3, 1) + shape)
+        c[2] = q0
+        return Trajectory(c, np.array([0.0, 0.0]), "trapezoidal",
                                             _params(q0, qf, vm, am, T))
 
     # Per joint: acceleration a, acceleration time ta (≤ T/2), cruise speed v.
@@ -145,9 +147,9 @@ def trapezoidal(
     mid = mid[:, None] if shape else mid
     acc = np.where(mid < ta, a, np.where(mid > T - ta, -a, 0.0)) * sign
     pos, vel = _trapezoid_state(start, T, ta, v, sign, q0)
-    c = np.zeros((4, x.size - 1) + shape)
-    c[1], c[2], c[3] = 0.5 * acc, vel, pos
-    return Trajectory.from_coefficients(c, x, "trapezoidal", _params(q0, qf, vm, am, T))
+    c = np.empty((3, x.size - 1) + shape)
+    c[0], c[1], c[2] = 0.5 * acc, vel, pos
+    return Trajectory(c, x, "trapezoidal", _params(q0, qf, vm, am, T))
 
 
 def _trapezoid_state(t, T, ta, v, sign, q0):
@@ -170,3 +172,82 @@ def _params(q0, qf, vm, am, T) -> dict[str, Any]:
         "amax": None if am is None else np.atleast_1d(am).tolist(),
         "duration": T,
     }
+
+
+def trapezoidal_path(t: Any, q: Any, robot: Scara | None = None) -> Trajectory:
+    r"""Point-to-point moves that stop at every path point (the robot's own motion, section 1).
+
+    Each move is a synchronised trapezoid of the :func:`~scara_lab.trapezoidal`
+    kind with its duration imposed: every joint accelerates for the first
+    third, cruises and decelerates for the last third, so that all joints
+    switch together.  A move lasts the time between its two points when that
+    respects the robot's limits, and else the shortest time that does (the
+    later points are then reached later).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing times of the points, n ≥ 2.
+    q : array_like, shape (n, 4)
+        Joint positions at the points.
+    robot : Scara, optional
+        Whose velocity and acceleration limits bound each move (default
+        ``Scara()``).
+
+    Returns
+    -------
+    Trajectory
+        Method ``"trapezoidal"``; its parameters hold each move's
+        ``durations``, the ``arrival_times`` at the points and the ``delays``
+        against the requested times.
+
+    Notes
+    -----
+    With the third-each profile a move of distance ``D`` in ``T`` cruises at
+    ``1.5 D/T`` and accelerates at ``4.5 D/T²``, so it respects ``vmax`` and
+    ``amax`` when ``T ≥ max(1.5 D/vmax, sqrt(4.5 D/amax))`` for every joint.
+
+    Examples
+    --------
+    >>> from scara_lab import trapezoidal_path
+    >>> traj = trapezoidal_path([0.0, 1.0], [[0, 0, 0, 0], [0.5, 0, 0, 0]])
+    >>> traj.duration, float(traj(0.5, 1)[0])        # cruise at 1.5 D / T
+    (1.0, 0.75)
+    """
+    robot = Scara() if robot is None else robot
+    t = as_times("t", t)
+    q = as_path_values("q", q, t.size)
+    if q.ndim != 2 or q.shape[1] != 4:
+        raise ValueError(f"`q` must have 4 joint columns, got shape {q.shape}")
+    vmax, amax = robot.velocity_limits, robot.acceleration_limits
+    coefficients, breaks = [], [np.array([t[0]])]
+    start = t[0]
+    durations, arrivals = [], [float(t[0])]
+    for i in range(t.size - 1):
+        d = np.abs(q[i + 1] - q[i])
+        shortest = float(np.max(np.maximum(1.5 * d / vmax, np.sqrt(4.5 * d / amax))))
+        duration = max(float(t[i + 1] - t[i]), shortest * (1 + 1e-12))
+        move = trapezoidal(q[i], q[i + 1], vmax=vmax, duration=duration)
+        coefficients.append(move.c)
+        breaks.append(start + move.x[1:])
+        durations.append(duration)
+        start = start + duration
+        arrivals.append(float(start))
+    x = np.concatenate(breaks)
+    c = np.concatenate(coefficients, axis=1)
+    params = {"profile": "thirds", "durations": durations, "arrival_times": arrivals,
+              "delays": (np.array(arrivals) - t).tolist()}
+    return Trajectory(c, x, "trapezoidal", params)
+
+
+methods.register(methods.Method(
+    name="trapezoidal",
+    label="trapezoidal moves",
+    build=trapezoidal_path,
+    color="C2",
+    uses_robot=True,
+    parameter_quantities={"durations": "duration", "arrival_times": "time",
+                          "delays": "duration", "duration": "duration"},
+    summary="synchronised trapezoidal moves that stop at every point, the motion the robot "
+            "shipped with (section 1)",
+))

@@ -14,17 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import as_finite_array
+from .._validate import as_instance, as_scalar
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
-from .splines import Trajectory
+from . import methods
+from .trajectory import (UNKNOWN_METHOD, Trajectory, check_trajectory, evaluate_local,
+                         local_derivative)
 
 __all__ = ["sample", "sample_times", "check_limits", "scale_to_limits", "LimitViolation",
            "peak_values"]
-
-
-def _check_traj(traj: PPoly) -> None:
-    if not isinstance(traj, PPoly) or traj.c.shape[0] > 4:
-        raise ValueError("`traj` must be a cubic scipy.interpolate.PPoly (a scara_lab trajectory)")
 
 
 def sample_times(traj: PPoly, dt: float = 1e-3) -> np.ndarray:
@@ -33,7 +30,7 @@ def sample_times(traj: PPoly, dt: float = 1e-3) -> np.ndarray:
     When the duration is not a whole number of ticks, the last tick is the
     final instant itself (a shorter last step).
     """
-    dt = float(as_finite_array("dt", dt, ndim=0))
+    dt = as_scalar("dt", dt)
     if dt <= 0:
         raise ValueError(f"`dt` must be a positive period in s, got {dt:g}")
     t0, t1 = float(traj.x[0]), float(traj.x[-1])
@@ -66,7 +63,7 @@ def sample(traj: PPoly, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.nd
     >>> t.size, float(q[-1]), float(qd[500])
     (1001, 2.0, 2.0)
     """
-    _check_traj(traj)
+    check_trajectory(traj)
     t = sample_times(traj, dt)
     # scipy's compiled evaluator is as fast as it gets: three passes over t.
     return t, traj(t), traj(t, 1), traj(t, 2)
@@ -90,48 +87,89 @@ class LimitViolation:
                 f"beyond the limit {self.limit:.4g} {unit}{suffix}")
 
 
+def _real_roots(p: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Real roots in ``[0, h]`` of the polynomials ``p`` (highest power first on axis 0).
+
+    ``p`` has shape ``(m + 1, N)`` and ``h`` shape ``(N,)``; the result has
+    shape ``(N, m)`` with NaN where there are fewer roots.  A polynomial whose
+    leading coefficients vanish is solved at its true degree: linear and
+    quadratic ones in closed form (the numerically stable quadratic
+    formula), higher ones as the eigenvalues of their companion matrices,
+    batched, each polished by two Newton steps.
+    """
+    m, n = p.shape[0] - 1, p.shape[1]
+    out = np.full((n, max(m, 1)), np.nan)
+    if m < 1:
+        return out
+    # Leading index: the first coefficient that matters on [0, h].
+    powers = np.arange(m, -1, -1)[:, None]
+    size = np.abs(p) * np.maximum(h, 1e-300) ** powers
+    scale = size.max(axis=0)
+    significant = size > 1e-14 * scale
+    lead = np.where(significant.any(axis=0), np.argmax(significant, axis=0), m)
+    for d in range(1, m + 1):                     # true degree d: p[m - d] leads
+        sel = np.flatnonzero(lead == m - d)
+        if sel.size == 0:
+            continue
+        c = p[m - d:, sel] / p[m - d, sel]        # monic, shape (d + 1, k)
+        if d == 1:
+            r = -c[1][:, None]
+        elif d == 2:
+            b, cc = c[1], c[2]
+            disc = b * b - 4.0 * cc
+            sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+            qq = -0.5 * (b + np.copysign(sq, b))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = np.stack([qq, np.where(qq != 0, cc / qq, 0.0)], axis=1)
+        else:
+            comp = np.zeros((sel.size, d, d))
+            comp[:, 0, :] = -c[1:].T
+            comp[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+            ev = np.linalg.eigvals(comp)
+            real = np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev.real))
+            r = np.where(real, ev.real, np.nan)
+            for _ in range(2):                    # Newton: p(r) / p'(r), monic coefficients
+                val = np.zeros_like(r)
+                der = np.zeros_like(r)
+                for k in range(d + 1):
+                    der = der * r + val
+                    val = val * r + c[k][:, None]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    step = np.where(der != 0, val / der, 0.0)
+                r = r - np.where(np.isfinite(step), step, 0.0)
+        inside = (r >= 0) & (r <= h[sel, None])
+        out[sel, :r.shape[1]] = np.where(inside, r, np.nan)
+    return out
+
+
 def _extrema(traj: PPoly, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Candidate extreme points of the ``order``-th derivative, per segment.
 
-    Returns times ``(segments, 3, joints)`` and values there: the segment
-    ends and, for position and velocity, the interior stationary points of
-    that derivative (roots of the next derivative, in closed form).
+    Returns times and values of shape ``(segments, candidates, joints)``: the
+    two segment ends and the real roots of the next derivative inside the
+    segment (where a candidate does not exist it repeats the segment start).
+    Exact for every degree: the stationary points come from the
+    coefficients, never from a sample.
     """
-    x, c = traj.x, np.asarray(traj.c, dtype=float)
-    c = c.reshape(c.shape[:2] + (-1,))
-    k = c.shape[0]
-    cc = np.zeros((4,) + c.shape[1:])
-    cc[4 - k:] = c
-    c3, c2, c1, c0 = cc
-    h = np.diff(x)[:, None] * np.ones_like(c3)
-    # Derivative ``order`` as a polynomial in τ: coefficients p2 τ² + p1 τ + p0.
-    if order == 0:
-        # Stationary points: 3 c3 τ² + 2 c2 τ + c1 = 0.
-        A, B, C = 3 * c3, 2 * c2, c1
-        disc = B * B - 4 * A * C
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r1 = np.where(A != 0, (-B - sq) / (2 * A), np.where(B != 0, -C / B, 0.0))
-            r2 = np.where(A != 0, (-B + sq) / (2 * A), 0.0)
-        r1 = np.where(disc >= 0, r1, 0.0)
-        r2 = np.where(disc >= 0, r2, 0.0)
-        taus = np.stack([np.zeros_like(h), h, np.clip(r1, 0, h), np.clip(r2, 0, h)], axis=1)
-        vals = ((c3[:, None] * taus + c2[:, None]) * taus + c1[:, None]) * taus + c0[:, None]
-    elif order == 1:
-        # Stationary point of the velocity: 6 c3 τ + 2 c2 = 0.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r = np.where(c3 != 0, -c2 / (3 * c3), 0.0)
-        taus = np.stack([np.zeros_like(h), h, np.clip(r, 0, h)], axis=1)
-        vals = (3 * c3[:, None] * taus + 2 * c2[:, None]) * taus + c1[:, None]
-    else:
-        taus = np.stack([np.zeros_like(h), h], axis=1)
-        vals = 6 * c3[:, None] * taus + 2 * c2[:, None]
+    x = traj.x
+    c = np.asarray(traj.c, dtype=float)
+    c = c.reshape(c.shape[:2] + (-1,))                     # (k + 1, segments, joints)
+    segments, joints = c.shape[1], c.shape[2]
+    h = np.diff(x)
+    p = local_derivative(c, order)                         # the quantity
+    dp = local_derivative(p, 1)                            # its rate: stationary points
+    roots = _real_roots(dp.reshape(dp.shape[0], -1), np.repeat(h, joints))
+    roots = roots.reshape(segments, joints, -1).transpose(0, 2, 1)
+    taus = np.concatenate([np.zeros((segments, 1, joints)),
+                           np.broadcast_to(h[:, None, None], (segments, 1, joints)),
+                           np.where(np.isnan(roots), 0.0, roots)], axis=1)
+    vals = evaluate_local(p[:, :, None, :], taus)
     return x[:-1, None, None] + taus, vals
 
 
 def peak_values(traj: PPoly) -> dict[str, np.ndarray]:
     """Exact peaks per joint: ``min``/``max`` position, ``|velocity|``, ``|acceleration|``."""
-    _check_traj(traj)
+    check_trajectory(traj)
     _, p = _extrema(traj, 0)
     _, v = _extrema(traj, 1)
     _, a = _extrema(traj, 2)
@@ -164,7 +202,7 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
         the coefficients), sorted by time.  Empty when the trajectory is
         feasible.
     """
-    _check_traj(traj)
+    check_trajectory(traj)
     robot = Scara() if robot is None else robot
     if traj.c.shape[2:] != (4,):
         raise ValueError(f"`traj` must have 4 joints to be checked against a Scara, "
@@ -214,7 +252,7 @@ def scale_to_limits(traj: PPoly, robot: Scara | None = None) -> Trajectory:
     ValueError
         If the path itself leaves the joint limits (time cannot fix that).
     """
-    _check_traj(traj)
+    check_trajectory(traj)
     robot = Scara() if robot is None else robot
     bad = [v for v in check_limits(traj, robot) if v.quantity == "position"]
     if bad:
@@ -227,25 +265,29 @@ def scale_to_limits(traj: PPoly, robot: Scara | None = None) -> Trajectory:
 
 
 def time_scaled(traj: PPoly, s: float) -> Trajectory:
-    """The same path traversed ``s`` times slower (``s > 1``) or faster."""
-    x0 = traj.x[0]
+    """The same path traversed ``s`` times slower (``s > 1``) or faster (``s < 1``).
+
+    With ``t' = t0 + s (t - t0)`` the k-th derivative shrinks by ``s**k``; the
+    method's parameters change as the registry says (:meth:`Method.scale_parameters`:
+    end velocities by ``1/s``, virtual times move with the clock, durations
+    grow…).  A trajectory whose method is not registered keeps its
+    parameters as they were.  ``parameters["time_scale"]`` accumulates ``s``.
+
+    Raises
+    ------
+    ValueError
+        ``s`` not a positive finite number (0 would collapse every segment).
+    """
+    check_trajectory(traj)
+    s = as_scalar("s", s, positive=True)
+    x0 = float(traj.x[0])
     k = traj.c.shape[0]
     powers = np.arange(k - 1, -1, -1).reshape((k,) + (1,) * (traj.c.ndim - 1))
     c = traj.c / s**powers
     x = x0 + s * (traj.x - x0)
-    method = getattr(traj, "method", "piecewise-cubic")
-    params = dict(getattr(traj, "parameters", {}) or {})
+    method = getattr(traj, "method", UNKNOWN_METHOD)
+    params = dict(getattr(traj, "parameters", None) or {})
+    if method in methods.names():
+        params = methods.get(method).scale_parameters(params, s, x0)
     params["time_scale"] = s * params.get("time_scale", 1.0)
-    for key in ("v0", "vf"):
-        if key in params:
-            params[key] = (np.asarray(params[key]) / s).tolist()
-    for key in ("a0", "af"):
-        if key in params:
-            params[key] = (np.asarray(params[key]) / s**2).tolist()
-    if "t_virtual" in params:
-        params["t_virtual"] = (x0 + s * (np.asarray(params["t_virtual"]) - x0)).tolist()
-    out = Trajectory.from_coefficients(c, x, method, params)
-    if getattr(traj, "virtual_times", None) is not None:
-        out.virtual_times = x0 + s * (traj.virtual_times - x0)
-        out.virtual_positions = traj.virtual_positions.copy()
-    return out
+    return Trajectory(c, x, method, params)
