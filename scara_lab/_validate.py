@@ -169,8 +169,9 @@ def as_choice(name: str, value: Any, choices: Any) -> Any:
     except Exception:                      # an array compared with == is not a choice
         ok = False
     if not ok:
-        listed = ", ".join(repr(c) for c in choices)
-        raise ValueError(f"`{name}` must be one of {listed}; got {value!r:.80}")
+        shown = [f'"{c}"' if isinstance(c, str) else repr(c) for c in choices]
+        listed = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
+        raise ValueError(f"`{name}` must be {listed}, got {value!r:.80}")
     return value
 
 

@@ -11,8 +11,9 @@ Each figure is an object that owns its artists and updates them in place
 * :class:`ProfilesPlot` — Figure 3: position, velocity and acceleration of
   each joint, with the velocity and acceleration limits, and optionally the
   resulting Cartesian path.
-* :class:`ComparisonPlot` — the natural and the virtual-point spline of one
-  joint side by side (q, q̇, q̈), for notebook 05.
+* :class:`ComparisonPlot` — two or more methods (by default the natural and
+  the virtual-point spline) of one joint side by side (q, q̇, q̈), for
+  notebook 05.
 * :func:`plot_tracking` — a controller run (section 4): references and
   measured positions above the following error, for notebook 08.
 
@@ -25,7 +26,8 @@ re-run on every redraw.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Sequence
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, Iterator, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -36,8 +38,8 @@ from scipy.interpolate import PPoly
 
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints, example_path
-from ..robot.scara import JOINT_UNITS, Scara
-from ..trajectories import Trajectory
+from ..robot.scara import JOINT_UNITS, Scara, as_robot
+from ..trajectories import Trajectory, methods
 
 if TYPE_CHECKING:                      # the controller is imported when a run is drawn
     from ..robot_side.controller import RunRecord
@@ -56,8 +58,25 @@ __all__ = [
 
 #: Axis labels of the joints (θ1, θ2, d3, θ4).
 JOINT_LABELS = ("θ1", "θ2", "d3", "θ4")
-#: One colour per spline, the same in every figure.
-METHOD_COLORS = {"natural": "C0", "virtual": "C1", "trapezoidal": "C2"}
+
+
+class _MethodColors(Mapping):
+    """Method name → colour, read from the registry (so new methods have theirs)."""
+
+    def __getitem__(self, name: str) -> str:
+        if name not in methods.names():
+            raise KeyError(name)
+        return methods.get(name).color
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(methods.names())
+
+    def __len__(self) -> int:
+        return len(methods.names())
+
+
+#: One colour per method, the same in every figure (the registry's ``Method.color``).
+METHOD_COLORS: Mapping[str, str] = _MethodColors()
 _LIMIT_STYLE = dict(color="tab:red", lw=0.8, ls="--", alpha=0.8)
 _DERIV = ("", "/s", "/s²")
 _JOINT_TITLES = ("θ1 (shoulder)", "θ2 (elbow)", "d3 (quill)", "θ4 (wrist)")
@@ -123,12 +142,7 @@ def _show_limits_in_view(ax: Axes, lines: Sequence[Any]) -> None:
         line.set_visible(bool(lo <= line.get_ydata()[0] <= hi))
 
 
-def _robot(robot: Any) -> Scara:
-    """``robot``, or the default ``Scara()`` for None; anything else is named."""
-    robot = Scara() if robot is None else robot
-    if not isinstance(robot, Scara):
-        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
-    return robot
+_robot = as_robot
 
 
 def _trajectory(name: str, traj: Any) -> PPoly:
@@ -181,7 +195,7 @@ class WorkspacePlot:
         self.outline = ax_xy.plot([], [], color="tab:green", lw=1.0)[0]
         self.set_elbow(elbow)
         ax_xy.plot([0.0], [0.0], marker="+", color="0.3", ms=10, ls="none")
-        self.path_xy = ax_xy.plot([], [], color=METHOD_COLORS["virtual"], lw=1.5)[0]
+        self.path_xy = ax_xy.plot([], [], color=METHOD_COLORS.get("virtual", "C1"), lw=1.5)[0]
         self.points_xy = ax_xy.plot([], [], "o", color="k", ms=6, zorder=4)[0]
         self.selected_xy = ax_xy.plot([], [], "o", mfc="none", mec="tab:red", ms=13, mew=2,
                                       zorder=5)[0]
@@ -200,7 +214,7 @@ class WorkspacePlot:
         ax_z.axhspan(z0, z1, color="tab:green", alpha=0.12, lw=0)
         for z in (z0, z1):
             ax_z.axhline(z, color="tab:green", lw=1.0)
-        self.path_z = ax_z.plot([], [], color=METHOD_COLORS["virtual"], lw=1.5)[0]
+        self.path_z = ax_z.plot([], [], color=METHOD_COLORS.get("virtual", "C1"), lw=1.5)[0]
         self.points_z = ax_z.plot([], [], "o", color="k", ms=6, zorder=4)[0]
         self.selected_z = ax_z.plot([], [], "o", mfc="none", mec="tab:red", ms=13, mew=2,
                                     zorder=5)[0]
@@ -337,8 +351,9 @@ class ProfilesPlot:
     """
 
     def __init__(self, axes: np.ndarray, robot: Scara | None = None,
-                 ax_path: Axes | None = None, color: str = METHOD_COLORS["virtual"]) -> None:
-        self.robot = Scara() if robot is None else robot
+                 ax_path: Axes | None = None, color: str | None = None) -> None:
+        self.robot = _robot(robot)
+        color = METHOD_COLORS.get("virtual", "C1") if color is None else color
         self.axes = np.asarray(axes)
         if self.axes.shape != (3, 4):
             raise ValueError(f"`axes` must be a (3, 4) array (q, q̇, q̈ × 4 joints), "
@@ -453,7 +468,7 @@ def figure3(trajectory: Trajectory, robot: Scara | None = None,
                          f"{trajectory.c.shape}")
     fig = _new_figure(fig, (13.0 if cartesian else 11.0, 6.0))
     axes, ax_path = _profile_axes(fig, cartesian)
-    color = METHOD_COLORS.get(getattr(trajectory, "method", ""), "C1")
+    color = METHOD_COLORS.get(getattr(trajectory, "method", ""), "C7")
     plot = ProfilesPlot(axes, robot, ax_path, color=color)
     t = np.linspace(trajectory.x[0], trajectory.x[-1], samples)
     q = trajectory(t)
@@ -481,15 +496,18 @@ def _profile_axes(fig: Figure, cartesian: bool) -> tuple[np.ndarray, Axes | None
 
 # ---------------------------------------------------------------------- comparison
 class ComparisonPlot:
-    """Natural and virtual-point spline of one joint side by side (notebook 05).
+    """Two or more methods of one joint side by side (notebook 05).
 
     Parameters
     ----------
-    axes : array of Axes, shape (3, 2)
-        Rows q, q̇, q̈; columns natural, virtual (rows share their y-axis so
-        that the two can be compared by eye).
+    axes : array of Axes, shape (3, len(methods))
+        Rows q, q̇, q̈; one column per method (rows share their y-axis so
+        that the methods can be compared by eye).
     robot : Scara, optional
         Its limits are drawn dashed when the curves come near them.
+    methods : sequence of str
+        The registered methods of the columns, in order (default: the
+        natural and the virtual-point spline).
 
     Attributes
     ----------
@@ -498,36 +516,36 @@ class ComparisonPlot:
     points : dict of str to Line2D
         The path points on the position row.
     virtual_points : Line2D
-        The two virtual points (virtual column, position row).
+        The two virtual points (position row of the first method that has them).
     ends : dict of str to Line2D
         The end velocities, on the velocity row.
     limit_lines : list (3) of list of Line2D
         Per row, the dashed limits of the chosen joint (hidden while out of view).
     """
 
-    def __init__(self, axes: np.ndarray, robot: Scara | None = None) -> None:
-        self.robot = Scara() if robot is None else robot
+    def __init__(self, axes: np.ndarray, robot: Scara | None = None,
+                 methods: Sequence[str] = ("natural", "virtual")) -> None:
+        self.robot = _robot(robot)
+        self.methods = tuple(methods)
         self.axes = np.asarray(axes)
-        if self.axes.shape != (3, 2):
-            raise ValueError(f"`axes` must be a (3, 2) array (q, q̇, q̈ × natural, virtual), "
-                             f"got shape {self.axes.shape}")
+        if self.axes.shape != (3, len(self.methods)):
+            raise ValueError(f"`axes` must be a (3, {len(self.methods)}) array (q, q̇, q̈ × "
+                             f"{', '.join(self.methods)}), got shape {self.axes.shape}")
         self.figure = self.axes[0, 0].figure
         self.curves: dict[str, list[Any]] = {}
         self.points: dict[str, Any] = {}
         self.ends: dict[str, Any] = {}
         self.limit_lines: list[list[Any]] = [[], [], []]
-        titles = {"natural": "natural spline (free end velocities)",
-                  "virtual": "virtual points (imposed end conditions)"}
-        for col, method in enumerate(("natural", "virtual")):
-            color = METHOD_COLORS[method]
-            self.curves[method] = []
+        for col, name in enumerate(self.methods):
+            method = _method(name)
+            self.curves[name] = []
             for d in range(3):
                 ax = self.axes[d, col]
                 for _ in range(2):
                     self.limit_lines[d].append(ax.axhline(0.0, **_LIMIT_STYLE))
                 if d:
                     ax.axhline(0.0, color="0.7", lw=0.6)
-                self.curves[method].append(ax.plot([], [], color=color, lw=1.6)[0])
+                self.curves[name].append(ax.plot([], [], color=method.color, lw=1.6)[0])
                 ax.tick_params(labelsize="small")
                 _few_ticks(ax, 5, 3)
                 _fixed_labels(ax, x=(0.5, -0.2), y=(-0.11, 0.5))
@@ -535,14 +553,13 @@ class ComparisonPlot:
                     ax.tick_params(labelbottom=False)
                 if col:
                     ax.tick_params(labelleft=False)
-            self.points[method] = self.axes[0, col].plot([], [], "o", color="k", ms=5,
-                                                         zorder=4)[0]
-            self.ends[method] = self.axes[1, col].plot([], [], "D", color=color, mec="k",
-                                                       ms=6, zorder=4)[0]
-            self.axes[0, col].set_title(titles[method], fontsize="medium", y=1.02)
+            self.points[name] = self.axes[0, col].plot([], [], "o", color="k", ms=5,
+                                                       zorder=4)[0]
+            self.ends[name] = self.axes[1, col].plot([], [], "D", color=method.color, mec="k",
+                                                     ms=6, zorder=4)[0]
+            self.axes[0, col].set_title(method.label, fontsize="medium", y=1.02)
             self.axes[2, col].set_xlabel("t [s]", fontsize="small")
-        self.virtual_points = self.axes[0, 1].plot([], [], "s", mfc="none", mec="tab:red",
-                                                   ms=7, mew=1.5, zorder=5)[0]
+        self.virtual_points = None
         self._joint: int | None = None
 
     def _set_joint(self, j: int) -> None:
@@ -561,30 +578,41 @@ class ComparisonPlot:
         """Show a :class:`~scara_lab.course.compare.ComparisonResult` (artists only, no rebuild)."""
         if result.joint != self._joint:
             self._set_joint(result.joint)
+        if tuple(result.methods) != self.methods:
+            raise ValueError(f"the result compares {', '.join(result.methods)}; this plot "
+                             f"draws {', '.join(self.methods)}")
         t_pts, q_pts = result.t_points, result.q_points
-        for method in ("natural", "virtual"):
-            t, *data = result.curves[method]
-            for line, y in zip(self.curves[method], data):
+        for name in self.methods:
+            t, *data = result.curves[name]
+            for line, y in zip(self.curves[name], data):
                 line.set_data(t, y)
-            self.points[method].set_data(t_pts, q_pts)
-            r = result.readouts[method]
-            self.ends[method].set_data([t_pts[0], t_pts[-1]], [r.v_start, r.v_end])
-        self.virtual_points.set_data(result.virtual_times, result.virtual_positions)
-        t0, t1 = float(t_pts[0]), float(t_pts[-1])
+            self.points[name].set_data(t_pts, q_pts)
+            r = result.readouts[name]
+            self.ends[name].set_data([t[0], t[-1]], [r.v_start, r.v_end])
+        if result.virtual_method is not None:
+            if self.virtual_points is None:     # created once, on the first result that has them
+                col = self.methods.index(result.virtual_method)
+                self.virtual_points = self.axes[0, col].plot(
+                    [], [], "s", mfc="none", mec="tab:red", ms=7, mew=1.5, zorder=5)[0]
+            self.virtual_points.set_data(result.virtual_times, result.virtual_positions)
+        t0 = float(min(result.curves[m][0][0] for m in self.methods))
+        t1 = float(max(result.curves[m][0][-1] for m in self.methods))
         pad = 0.02 * (t1 - t0)
-        # One x-range for all (shared); each row's y-range fits both splines.
+        # One x-range for all (shared); each row's y-range fits every method.
         self.axes[0, 0].set_xlim(t0 - pad, t1 + pad)
         for d in range(3):
-            values = [result.curves[m][d + 1] for m in ("natural", "virtual")]
+            values = [result.curves[m][d + 1] for m in self.methods]
             if d == 0:
-                values += [q_pts, result.virtual_positions]
+                values.append(q_pts)
+                if result.virtual_positions is not None:
+                    values.append(result.virtual_positions)
             _fit_ylim(self.axes[d, 0], values, self.limits[d])
             _show_limits_in_view(self.axes[d, 0], self.limit_lines[d])
 
 
 def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,
                       robot: Scara | None = None, fig: Figure | None = None) -> ComparisonPlot:
-    """Draw the natural-vs-virtual comparison of one joint.
+    """Draw the comparison of the model's methods for one joint.
 
     Parameters
     ----------
@@ -610,15 +638,19 @@ def comparison_figure(model: ComparisonModel | ComparisonResult | None = None,
         raise ValueError(f"`model` must be a ComparisonModel or a ComparisonResult, "
                          f"got {type(model).__name__}")
     robot = _robot(robot)
-    fig = _new_figure(fig, (9.0, 6.0))
-    axes = _comparison_axes(fig)
-    plot = ComparisonPlot(axes, robot)
+    fig = _new_figure(fig, (9.0 if len(result.methods) <= 2 else 4.5 * len(result.methods), 6.0))
+    axes = _comparison_axes(fig, len(result.methods))
+    plot = ComparisonPlot(axes, robot, result.methods)
     plot.update(result)
     return plot
 
 
-def _comparison_axes(fig: Figure) -> np.ndarray:
-    axes = fig.subplots(3, 2, sharex=True, sharey="row", squeeze=False,
+def _method(name: str) -> "methods.Method":
+    return methods.get(name)
+
+
+def _comparison_axes(fig: Figure, columns: int = 2) -> np.ndarray:
+    axes = fig.subplots(3, columns, sharex=True, sharey="row", squeeze=False,
                         gridspec_kw=dict(left=0.09, right=0.985, bottom=0.08, top=0.94,
                                          wspace=0.05, hspace=0.1))
     return axes

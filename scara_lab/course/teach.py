@@ -4,7 +4,8 @@ Pure logic, no plotting and no widgets.  The user of the paper's Matlab
 interface places a sequence of points with the mouse in the robot's
 workspace, in the xy plane and along z (Figure 2), and gives each a time and
 an orientation; inverse kinematics turns them into joint positions, and the
-chosen interpolation, "natural" or "virtual points", gives the joint
+chosen interpolation ("natural" or "virtual points" in the paper; any method
+of :mod:`scara_lab.methods` here) gives the joint
 position, velocity and acceleration profiles and the end effector's path
 (Figure 3).  :class:`TeachInModel` is that pipeline as an editable state:
 every edit builds the candidate path, runs :func:`scara_lab.joint_path` and
@@ -23,17 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_scalar
+from .._validate import as_choice, as_index, as_instance, as_scalar
 from .compare import check_samples
 from ..robot.path import PathPoints, example_path, joint_path
-from ..robot.scara import Elbow, Scara
-from ..trajectories import Trajectory, natural_spline, virtual_point_spline
+from ..robot.scara import Elbow, Scara, as_robot
+from ..trajectories import Trajectory, methods
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
-__all__ = ["TeachInModel", "TeachResult", "TEACH_METHODS"]
-
-#: The interpolations the teach-in offers (section 3: "natural" or "virtual points").
-TEACH_METHODS = ("natural", "virtual")
+__all__ = ["TeachInModel", "TeachResult"]
 
 #: Samples of the plotted profiles and Cartesian path.
 DEFAULT_SAMPLES = 241
@@ -52,7 +50,7 @@ class TeachResult:
     q : ndarray, shape (n, 4)
         Their joint positions (one elbow branch, unwrapped).
     trajectory : Trajectory
-        The joint trajectory (natural or virtual-point spline).
+        The joint trajectory (by the chosen method).
     samples : (t, q, qd, qdd)
         The trajectory on a uniform grid: ``(N,)`` and three ``(N, 4)``.
     cartesian : ndarray, shape (N, 4)
@@ -107,9 +105,11 @@ class TeachInModel:
         Default ``Scara()``.
     elbow : {"right", "left"}
         The elbow branch kept for the whole path.
-    method : {"natural", "virtual"}
-        The interpolation.  The virtual-point spline is rest-to-rest (zero
-        end velocities and accelerations), as in the paper's Figure 3.
+    method : str
+        The interpolation, a registered method (:func:`scara_lab.methods.names`)
+        with its default conditions.  The virtual-point spline is then
+        rest-to-rest (zero end velocities and accelerations), as in the
+        paper's Figure 3.
     samples : int
         Samples of the plotted profiles.
 
@@ -133,12 +133,9 @@ class TeachInModel:
     def __init__(self, points: PathPoints | None = None, robot: Scara | None = None,
                  elbow: Elbow = "right", method: str = "virtual",
                  samples: int = DEFAULT_SAMPLES) -> None:
-        self.robot = Scara() if robot is None else robot
-        if not isinstance(self.robot, Scara):
-            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(self.robot).__name__}")
-        points = example_path() if points is None else points
-        if not isinstance(points, PathPoints):
-            raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
+        self.robot = as_robot(robot)
+        points = example_path() if points is None else as_instance(
+            "points", points, PathPoints, "a scara_lab.PathPoints")
         self._initial = (points.t.copy(), points.poses.copy())
         self._method = _check_method(method)
         self._elbow = _check_elbow(elbow)
@@ -166,7 +163,7 @@ class TeachInModel:
 
     @property
     def method(self) -> str:
-        """``"natural"`` or ``"virtual"``."""
+        """The registry name of the chosen method."""
         return self._method
 
     @property
@@ -311,7 +308,7 @@ class TeachInModel:
                 self._selected -= 1
 
     def set_method(self, method: str) -> None:
-        """Choose ``"natural"`` or ``"virtual"``."""
+        """Choose a registered method (refused, with nothing changed, if it fails on this path)."""
         method = _check_method(method)
         self._commit(self._t, self._poses, method=method)
 
@@ -366,11 +363,7 @@ class TeachInModel:
 
     # ------------------------------------------------------------------ compute
     def _check_index(self, i: Any) -> int:
-        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
-            raise ValueError(f"point index must be an integer, got {i!r}")
-        if not 0 <= i < self.n_points:
-            raise ValueError(f"point index {i} is out of range: valid 0 … {self.n_points - 1}")
-        return int(i)
+        return as_index("point index", i, self.n_points)
 
     def _check_time_order(self, i: int, t: float) -> None:
         """Raise unless time ``t`` for point ``i`` keeps the points in time order."""
@@ -399,9 +392,9 @@ class TeachInModel:
         # Section 3: Cartesian points -> inverse kinematics -> joint path ...
         q = joint_path(t, poses, self.robot, elbow)
         pts = PathPoints(t, poses)
-        # ... -> the chosen cubic interpolation (section 2).
-        traj = natural_spline(pts.t, q) if method == "natural" else virtual_point_spline(pts.t, q)
-        grid = np.linspace(pts.t[0], pts.t[-1], self.samples)
+        # ... -> the chosen interpolation (section 2), with its default conditions.
+        traj = methods.get(method)(pts.t, q, robot=self.robot)
+        grid = np.linspace(traj.x[0], traj.x[-1], self.samples)
         qs, qds, qdds = traj(grid), traj(grid, 1), traj(grid, 2)
         peaks = peak_values(traj)
         self._revision += 1
@@ -426,12 +419,8 @@ def _scalar(name: str, value: Any) -> float:
 
 
 def _check_method(method: Any) -> str:
-    if method not in TEACH_METHODS:
-        raise ValueError(f'`method` must be "natural" or "virtual", got {method!r}')
-    return str(method)
+    return methods.get(method).name
 
 
 def _check_elbow(elbow: Any) -> str:
-    if elbow not in ("right", "left"):
-        raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
-    return str(elbow)
+    return str(as_choice("elbow", elbow, ("right", "left")))

@@ -30,7 +30,7 @@ Every widget carries a class that starts with ``scara-``.
                                     FloatSlider: imposed end velocities and
                                     accelerations (virtual-point spline)
 ``scara-compare-slider``            on every slider above
-``scara-readout-{m}-{key}``         HTML readouts, ``m`` in natural, virtual;
+``scara-readout-{m}-{key}``         HTML readouts, ``m`` a compared method (natural, virtual);
                                     ``key`` in v0, vf, a0, af (the joint's end
                                     velocities / accelerations), peak-v, peak-a
                                     (this joint's peak |q̇|, |q̈|), violations
@@ -55,7 +55,7 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
                                     takes the clicks
 ``scara-teach-profiles``            Figure 3 canvas (joint profiles)
 ``scara-teach-mode``                ToggleButtons "add / move", "delete"
-``scara-teach-method``              ToggleButtons "natural", "virtual"
+``scara-teach-method``              Dropdown: the registered methods
 ``scara-teach-elbow``               ToggleButtons "right", "left"
 ``scara-teach-selected``            Dropdown: the selected point
 ``scara-teach-x``, ``-y``, ``-time``  FloatText of the selected point
@@ -99,7 +99,9 @@ from typing import Any, Callable
 import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import to_hex
 
+from ..trajectories import methods as registry
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints
 from .plots import (METHOD_COLORS, ComparisonPlot, ProfilesPlot, WorkspacePlot, _comparison_axes,
@@ -253,18 +255,23 @@ class ComparisonApp(_App):
     """
 
     def __init__(self, model: ComparisonModel | None = None, robot: Scara | None = None,
-                 joint: int = 0) -> None:
+                 joint: int = 0, methods: Any = None) -> None:
         if model is not None:
             if not isinstance(model, ComparisonModel):
                 raise ValueError(f"`model` must be a scara_lab.course.compare.ComparisonModel, "
                                  f"got {type(model).__name__}")
-            if robot is not None:
-                raise ValueError("give `model` or `robot`, not both: the model has its robot")
-        self.model = ComparisonModel(robot=robot, joint=joint) if model is None else model
+            if robot is not None or methods is not None:
+                raise ValueError("give `model` or `robot`/`methods`, not both: the model has its "
+                                 "robot and methods")
+        self.model = (ComparisonModel(robot=robot, joint=joint,
+                                      **({} if methods is None else {"methods": methods}))
+                      if model is None else model)
         self.robot = self.model.robot
+        names = self.model.methods
         self._figures, self._static, self._syncing = [], [], False
-        self.figure, self.figure_view = self._make_figure((9.0, 6.0), "scara-compare-figure")
-        self.plot = ComparisonPlot(_comparison_axes(self.figure), self.robot)
+        self.figure, self.figure_view = self._make_figure(
+            (9.0 if len(names) <= 2 else 4.5 * len(names), 6.0), "scara-compare-figure")
+        self.plot = ComparisonPlot(_comparison_axes(self.figure, len(names)), self.robot, names)
 
         m = self.model
         n = m.n_points
@@ -317,18 +324,18 @@ class ComparisonApp(_App):
                 ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
                 ("violations", "limits exceeded (all joints)")]
         cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
-        for method in ("natural", "virtual"):
-            color = {"natural": "#1f77b4", "virtual": "#ff7f0e"}[method]
-            cells.append(_css(w.HTML(f'<b style="color:{color}">{method}</b>'),
-                              "scara-readout-label"))
+        for name in names:
+            m = registry.get(name)
+            cells.append(_css(w.HTML(f'<b style="color:{to_hex(m.color)}">'
+                                     f'{html.escape(m.label)}</b>'), "scara-readout-label"))
         for key, label in rows:
             cells.append(_css(w.HTML(label), "scara-readout-label"))
-            for method in ("natural", "virtual"):
-                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{method}-{key}")
-                self.readouts[(method, key)] = h
+            for name in names:
+                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{name}-{key}")
+                self.readouts[(name, key)] = h
                 cells.append(h)
         grid = _css(w.GridBox(cells, layout=w.Layout(
-            grid_template_columns="15em 14em 14em", grid_gap="0 0.5em")),
+            grid_template_columns="15em" + " 14em" * len(names), grid_gap="0 0.5em")),
             "scara-compare-readouts")
         self.revision = _css(w.HTML(""), "scara-compare-revision")
         self.status = _css(w.HTML(""), "scara-compare-status")
@@ -343,8 +350,9 @@ class ComparisonApp(_App):
             group("times of the points [s]", self.time_sliders),
             group("positions of the points", [self.joint_dropdown] + self.position_sliders),
             group("virtual points (fraction of interval)", list(self.fraction_sliders.values())
-                  + [_css(w.HTML("<b>imposed end conditions (virtual)</b>"),
-                          "scara-compare-heading")]
+                  + [_css(w.HTML(f"<b>imposed end conditions "
+                                 f"({', '.join(self.model.takes('v0')) or 'no method takes them'})"
+                                 f"</b>"), "scara-compare-heading")]
                   + list(self.end_sliders.values())),
         ], layout=w.Layout(flex_flow="row wrap")), "scara-compare-controls")
         self.widget = _css(w.VBox([
@@ -462,7 +470,7 @@ class ComparisonApp(_App):
         j = result.joint
         u = JOINT_UNITS[j]
         vlim, alim = self.robot.velocity_limits[j], self.robot.acceleration_limits[j]
-        for method in ("natural", "virtual"):
+        for method in result.methods:
             r = result.readouts[method]
             vals = {"v0": (r.v_start, u + "/s"), "vf": (r.v_end, u + "/s"),
                     "a0": (r.a_start, u + "/s²"), "af": (r.a_end, u + "/s²")}
@@ -489,7 +497,8 @@ class TeachInApp(_App):
     points : PathPoints, optional
         Starting points, when no model is given.
     robot : Scara, optional
-    method : {"natural", "virtual"}
+    method : str
+        A registered method (:func:`scara_lab.methods.names`).
     elbow : {"right", "left"}
 
     Attributes
@@ -545,9 +554,9 @@ class TeachInApp(_App):
         self.mode = _css(w.ToggleButtons(options=[("add / move", "add"), ("delete", "delete")],
                                          value="add", description="click",
                                          style={"button_width": "7.5em"}), "scara-teach-mode")
-        self.method = _css(w.ToggleButtons(options=["natural", "virtual"],
-                                           value=self.model.method, description="spline",
-                                           style={"button_width": "7.5em"}), "scara-teach-method")
+        self.method = _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
+                                      value=self.model.method, description="method",
+                                      layout=w.Layout(width="17em")), "scara-teach-method")
         self.elbow = _css(w.ToggleButtons(options=["right", "left"], value=self.model.elbow,
                                           description="elbow", style={"button_width": "7.5em"}),
                           "scara-teach-elbow")
@@ -825,7 +834,7 @@ class TeachInApp(_App):
         if self._syncing:
             return
         if not self._apply(lambda: self.model.set_method(change["new"]),
-                           f"spline: {change['new']}"):
+                           f"method: {registry.get(change['new']).label}"):
             self._syncing = True
             try:
                 self.method.value = self.model.method
@@ -892,7 +901,7 @@ class TeachInApp(_App):
 
     def _refresh(self, redraw_profiles: bool = True, draw: bool = True) -> None:
         r = self.model.result
-        color = METHOD_COLORS[r.method]
+        color = METHOD_COLORS.get(r.method, "C7")
         ts, qs, qds, qdds = r.samples
         self.workspace.update(r.t, r.poses, self.model.selected, ts, r.cartesian, color=color)
         if redraw_profiles:

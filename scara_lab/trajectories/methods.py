@@ -120,10 +120,10 @@ class Condition:
 
 
 def _scale(value: Any, quantity: str, s: float, t0: float) -> Any:
-    if value is None or quantity not in QUANTITIES:
+    power = QUANTITIES.get(quantity, 0.0)
+    if value is None or power == 0.0:
         return value
     arr = np.asarray(value, dtype=float)
-    power = QUANTITIES[quantity]
     out = t0 + s * (arr - t0) if power is None else arr * s**power
     return out.tolist()
 
