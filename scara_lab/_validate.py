@@ -7,6 +7,7 @@ what would be valid.  No function re-checks by hand.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -74,7 +75,7 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "") -> float:
+              unit: str = "", what: str | None = None) -> float:
     """One finite real number (a Python ``float``), optionally > 0 or ≥ 0.
 
     Parameters
@@ -87,6 +88,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Require ``value > 0`` or ``value >= 0``.
     unit : str
         Appended to the value in messages (``"s"``, ``"rad/s"``).
+    what : str, optional
+        What a value in range is, for the range messages ("a positive time in s").
 
     Raises
     ------
@@ -106,14 +109,16 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         raise ValueError(f"`{name}` must be a finite number, got {v}")
     suffix = f" {unit}" if unit else ""
     if positive and not v > 0:
-        raise ValueError(f"`{name}` must be positive, got {v:g}{suffix}")
+        raise ValueError(f"`{name}` must be {what or 'positive'}, got {v:g}{suffix}")
     if nonnegative and not v >= 0:
-        raise ValueError(f"`{name}` must not be negative, got {v:g}{suffix}")
+        raise ValueError(f"`{name}` must {'be ' + what if what else 'not be negative'}, "
+                         f"got {v:g}{suffix}")
     return v
 
 
 def as_int(name: str, value: Any, *, minimum: int | None = None,
-           maximum: int | None = None, what: str | None = None) -> int:
+           maximum: int | None = None, what: str | None = None,
+           whole_floats: bool = False) -> int:
     """One whole number (a Python ``int``), optionally within ``[minimum, maximum]``.
 
     A bool, a float (even ``2.0``) or a string is refused: a count or an
@@ -124,6 +129,9 @@ def as_int(name: str, value: Any, *, minimum: int | None = None,
     what : str, optional
         What the message says a valid value is (default: "a whole number"
         with the range), as in "`samples` must be a whole number of at least 2".
+    whole_floats : bool
+        Also take a float that is a whole number (``4.0``), for the lessons'
+        helpers that students call by hand.
 
     Raises
     ------
@@ -139,6 +147,9 @@ def as_int(name: str, value: Any, *, minimum: int | None = None,
             what = f"a whole number of at most {maximum}"
         else:
             what = "a whole number"
+    if (whole_floats and isinstance(value, (float, np.floating)) and math.isfinite(value)
+            and float(value).is_integer()):
+        value = int(value)
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
             or (minimum is not None and value < minimum)
             or (maximum is not None and value > maximum)):
@@ -206,7 +217,7 @@ def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
 
 def as_path_values(name: str, value: Any, n: int, t_name: str = "t", *,
                    allow_nan: bool = False) -> np.ndarray:
-    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite (or NaN if allowed)."""
+    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite (NaN if allowed)."""
     q = as_finite_array(name, value, ndim=(1, 2), allow_nan=allow_nan)
     if q.shape[0] != n:
         raise ValueError(
@@ -217,13 +228,24 @@ def as_path_values(name: str, value: Any, n: int, t_name: str = "t", *,
     return q
 
 
-def as_per_joint(name: str, value: Any, joints: tuple[int, ...]) -> np.ndarray:
-    """A scalar or one value per joint, broadcast to the trailing shape ``joints``."""
+def as_per_joint(name: str, value: Any, joints: tuple[int, ...], *,
+                 positive: bool = False) -> np.ndarray:
+    """A scalar or one value per joint, broadcast to the trailing shape ``joints``.
+
+    With ``positive``, every value must be > 0 (limits, gains); the message
+    names the first joint that is not.
+    """
     v = as_finite_array(name, value)
     try:
-        return np.broadcast_to(v, joints).astype(float)
+        out = np.broadcast_to(v, joints).astype(float)
     except ValueError:
         raise ValueError(
             f"`{name}` must be a scalar or have one value per joint (shape {joints}), "
             f"got shape {v.shape}"
         ) from None
+    if positive and np.any(out <= 0):
+        if out.ndim == 0:
+            raise ValueError(f"`{name}` must be positive, got {float(out):g}")
+        i = first_bad_index(out <= 0)
+        raise ValueError(f"`{name}` must be positive, but `{name}[{i}]` is {out[i]:g}")
+    return out

@@ -15,9 +15,10 @@ from typing import NamedTuple, Sequence
 
 from scipy.interpolate import PPoly
 
-from .._validate import as_scalar
+from .._validate import as_int, as_scalar
 from ..controller_files.files import write_coefficient_file, write_reference_file
 from ..trajectories.timing import time_scaled
+from ..trajectories.trajectory import check_trajectory
 
 __all__ = ["Damage", "change_digit", "LayoutSize", "layout_sizes"]
 
@@ -75,20 +76,18 @@ def change_digit(src: str | os.PathLike, dest: str | os.PathLike, line: int, fie
     """
     raw = Path(src).read_bytes()
     lines = raw.splitlines(keepends=True)
-    if not isinstance(line, int) or not 1 <= line <= len(lines):
-        raise ValueError(f"`line` must be a line of {src} (1..{len(lines)}), got {line!r}")
+    line = as_int("line", line, minimum=1, maximum=len(lines),
+                  what=f"a line of {src} (1..{len(lines)})")
     text = lines[line - 1]
     if text.startswith(b"#"):
         raise ValueError(f"`line` {line} of {src} is a '#' header line, not a data line")
     numbers = list(_NUMBER.finditer(text))
-    if not isinstance(field, int) or not 0 <= field < len(numbers):
-        raise ValueError(f"`field` must be 0..{len(numbers) - 1} on line {line} of {src} "
-                         f"({len(numbers)} numbers), got {field!r}")
+    field = as_int("field", field, minimum=0, maximum=len(numbers) - 1,
+                   what=f"0..{len(numbers) - 1} on line {line} of {src} ({len(numbers)} numbers)")
     m = numbers[field]
     n_digits = 1 + len(m.group(2))
-    if not isinstance(digit, int) or not 0 <= digit < n_digits:
-        raise ValueError(f"`digit` must be 0..{n_digits - 1} (the mantissa's digits), "
-                         f"got {digit!r}")
+    digit = as_int("digit", digit, minimum=0, maximum=n_digits - 1,
+                   what=f"0..{n_digits - 1} (the mantissa's digits)")
     # Byte offset of the chosen digit: the one before the point, or the k-th after it.
     at = m.start(1) if digit == 0 else m.start(2) + digit - 1
     new_digit = b"%d" % ((text[at] - 48 + 1) % 10)
@@ -137,8 +136,7 @@ def layout_sizes(traj: PPoly, durations: Sequence[float], folder: str | os.PathL
     list of LayoutSize
         One per duration, in order.
     """
-    if not isinstance(traj, PPoly):
-        raise ValueError(f"`traj` must be a trajectory (a scipy PPoly), got {type(traj).__name__}")
+    check_trajectory(traj, joints=4)
     folder = Path(folder)
     if not folder.is_dir():
         raise ValueError(f"`folder` must be an existing folder, got {str(folder)!r}")
@@ -146,9 +144,8 @@ def layout_sizes(traj: PPoly, durations: Sequence[float], folder: str | os.PathL
         raise ValueError(f"`durations` must be a sequence of times in s, got {durations!r:.80}")
     rows = []
     for i, duration in enumerate(durations):
-        duration = as_scalar(f"durations[{i}]", duration, unit="s")
-        if not duration > 0:
-            raise ValueError(f"`durations[{i}]` must be a positive time in s, got {duration!r}")
+        duration = as_scalar(f"durations[{i}]", duration, positive=True, unit="s",
+                             what="a positive time in s")
         scaled = time_scaled(traj, duration / (traj.x[-1] - traj.x[0]))
         ref = write_reference_file(folder / f".sizes_{i}.ref", scaled, dt=dt)
         coef = write_coefficient_file(folder / f".sizes_{i}.coef", scaled)

@@ -6,7 +6,8 @@ inverse kinematics (notebook 01), a sequence of point-to-point moves that
 stops at every path point and the fastest uniform time scaling (notebook 02),
 and the spline's equations written out as dense matrices (notebook 03).
 
-The matrices here are assembled *independently* of :mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points`
+The matrices here are assembled *independently* of
+:mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points`
 (condition by condition, as a textbook writes them), so that a notebook can
 solve them densely and compare with the banded solver and with scipy.
 
@@ -20,10 +21,11 @@ from typing import Any, Literal
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import as_finite_array, as_path_values, as_per_joint, as_times
+from .._validate import (as_choice, as_finite_array, as_instance, as_int, as_path_values,
+                         as_per_joint, as_scalar, as_times)
 from ..robot.path import PathPoints
 from ..trajectories.point_to_point import trapezoidal
-from ..robot.scara import Elbow, Scara
+from ..robot.scara import Elbow, Scara, as_robot
 from ..trajectories import Trajectory
 from ..trajectories.timing import peak_values, time_scaled
 
@@ -42,16 +44,6 @@ __all__ = [
 
 
 # ====================================================================== notebook 01
-def _is_integer(value: Any) -> bool:
-    """A whole number (an int or a float such as 3.0), not a bool nor a string."""
-    if isinstance(value, (bool, np.bool_, str, bytes)):
-        return False
-    try:
-        return float(value).is_integer()
-    except (TypeError, ValueError):
-        return False
-
-
 def arm_points(robot: Scara, q: Any) -> np.ndarray:
     """The xy positions of the base, the elbow and the tool, for drawing the arm.
 
@@ -75,8 +67,7 @@ def arm_points(robot: Scara, q: Any) -> np.ndarray:
     >>> arm_points(Scara(l1=0.3, l2=0.2), [0.0, 0.0, 0.0, 0.0]).tolist()
     [[0.0, 0.0], [0.3, 0.0], [0.5, 0.0]]
     """
-    if not isinstance(robot, Scara):
-        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
+    as_instance("robot", robot, Scara, "a scara_lab.Scara")
     q = as_finite_array("q", q)
     if q.shape[-1:] not in ((4,), (2,)):
         raise ValueError(f"`q` must end in 4 joint values (θ1, θ2, d3, θ4) or in (θ1, θ2), "
@@ -127,14 +118,11 @@ def law_of_cosines_ik(
     clockwise of that line for the right elbow and counter-clockwise for the
     left one, so ``θ1 = atan2(y, x) ∓ ψ``.
     """
-    if elbow not in ("right", "left"):
-        raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
+    as_choice("elbow", elbow, ("right", "left"))
     x = as_finite_array("x", x)
     y = as_finite_array("y", y)
-    l1 = float(as_finite_array("l1", l1, ndim=0))
-    l2 = float(as_finite_array("l2", l2, ndim=0))
-    if l1 <= 0 or l2 <= 0:
-        raise ValueError(f"`l1` and `l2` must be positive lengths, got {l1:g} and {l2:g}")
+    l1 = as_scalar("l1", l1, positive=True, unit="m")
+    l2 = as_scalar("l2", l2, positive=True, unit="m")
     x, y = np.broadcast_arrays(x, y)
     r = np.hypot(x, y)
     lo, hi = abs(l1 - l2), l1 + l2
@@ -180,17 +168,13 @@ def arc_path(
     duration : float
         Time of the last point (the first is at 0), in s.
     """
-    if int(n_points) != n_points or n_points < 2:
-        raise ValueError(f"`n_points` must be an integer ≥ 2, got {n_points!r}")
+    n_points = as_int("n_points", n_points, minimum=2, what="an integer ≥ 2", whole_floats=True)
     ang = as_finite_array("angles", angles, ndim=1)
     if ang.shape != (2,):
         raise ValueError(f"`angles` must be two polar angles (start, stop), got shape {ang.shape}")
     a0, a1 = float(ang[0]), float(ang[1])
-    radius = float(as_finite_array("radius", radius, ndim=0))
-    duration = float(as_finite_array("duration", duration, ndim=0))
-    if radius <= 0 or duration <= 0:
-        raise ValueError(f"`radius` and `duration` must be positive, got {radius:g} and "
-                         f"{duration:g}")
+    radius = as_scalar("radius", radius, positive=True, unit="m")
+    duration = as_scalar("duration", duration, positive=True, unit="s")
     s = np.linspace(0.0, 1.0, int(n_points))
     a = a0 + (a1 - a0) * s
     poses = np.stack([radius * np.cos(a), radius * np.sin(a), np.full_like(a, z),
@@ -281,12 +265,8 @@ def path_timing(q: Any, vmax: Any, amax: Any) -> np.ndarray:
         raise ValueError(f"`q` needs at least 2 path points (rows), got shape {q.shape}")
     q2 = q.reshape(q.shape[0], -1)
     joints = (q2.shape[1],)
-    vm = as_per_joint("vmax", vmax, joints)
-    am = as_per_joint("amax", amax, joints)
-    for name, lim in (("vmax", vm), ("amax", am)):
-        if np.any(lim <= 0):
-            j = int(np.argmax(lim <= 0))
-            raise ValueError(f"`{name}` must be positive, but `{name}[{j}]` is {lim[j]:g}")
+    vm = as_per_joint("vmax", vmax, joints, positive=True)
+    am = as_per_joint("amax", amax, joints, positive=True)
     legs = np.max(np.abs(np.diff(q2, axis=0)) / vm, axis=1)
     if np.any(legs == 0):
         k = int(np.argmax(legs == 0))
@@ -360,13 +340,10 @@ def fastest_scaling(
     if (vmax is None) != (amax is None):
         raise ValueError("give both `vmax` and `amax`, or neither to use the robot's limits")
     if vmax is None:
-        robot = Scara() if robot is None else robot
+        robot = as_robot(robot)
         vmax, amax = robot.velocity_limits, robot.acceleration_limits
-    vm = as_per_joint("vmax", vmax, joints)
-    am = as_per_joint("amax", amax, joints)
-    for name, lim in (("vmax", vm), ("amax", am)):
-        if np.any(lim <= 0):
-            raise ValueError(f"`{name}` must be positive, got {np.ravel(lim).tolist()}")
+    vm = as_per_joint("vmax", vmax, joints, positive=True)
+    am = as_per_joint("amax", amax, joints, positive=True)
     peaks = peak_values(traj)
     s = max(float(np.max(peaks["velocity"].reshape(joints) / vm)),
             float(np.sqrt(np.max(peaks["acceleration"].reshape(joints) / am))))
@@ -500,11 +477,9 @@ def continuity_system(
     continuous at every interior point (the most a spline of this degree
     can have without being one polynomial).
     """
-    if not _is_integer(degree) or not 1 <= degree <= 7:
-        raise ValueError(f"`degree` must be an integer from 1 to 7, got {degree!r}")
-    degree = int(degree)
-    if ends not in (None, "natural", "clamped"):
-        raise ValueError(f'`ends` must be None, "natural" or "clamped", got {ends!r}')
+    degree = as_int("degree", degree, minimum=1, maximum=7, what="an integer from 1 to 7",
+                    whole_floats=True)
+    as_choice("ends", ends, (None, "natural", "clamped"))
     if ends is not None and degree != 3:
         raise ValueError(f"`ends={ends!r}` is defined for cubics only (degree=3), "
                          f"got degree={degree}")
@@ -576,11 +551,10 @@ def condition_count(n: int, degree: int = 3, virtual_points: int = 0) -> dict[st
     continuity), so two of them bring ``free`` to 4 (start and end velocity
     *and* acceleration), and the system has the paper's 4n + 4 equations.
     """
-    for name, value, low in (("n", n, 2), ("degree", degree, 1),
-                             ("virtual_points", virtual_points, 0)):
-        if not _is_integer(value) or value < low:
-            raise ValueError(f"`{name}` must be an integer ≥ {low}, got {value!r}")
-    n, degree, v = int(n), int(degree), int(virtual_points)
+    n, degree, v = (as_int(name, value, minimum=low, what=f"an integer ≥ {low}",
+                           whole_floats=True)
+                    for name, value, low in (("n", n, 2), ("degree", degree, 1),
+                                             ("virtual_points", virtual_points, 0)))
     segments = n - 1 + v
     unknowns = (degree + 1) * segments
     positions = 2 * (n - 1) + v          # 2n - 2 segment ends at path points, 1 per virtual knot

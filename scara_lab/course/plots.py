@@ -39,7 +39,9 @@ from scipy.interpolate import PPoly
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints, example_path
 from ..robot.scara import JOINT_UNITS, Scara, as_robot
+from .._validate import as_choice, as_instance, as_int
 from ..trajectories import Trajectory, methods
+from ..trajectories.trajectory import check_trajectory
 
 if TYPE_CHECKING:                      # the controller is imported when a run is drawn
     from ..robot_side.controller import RunRecord
@@ -146,10 +148,11 @@ _robot = as_robot
 
 
 def _trajectory(name: str, traj: Any) -> PPoly:
-    if not isinstance(traj, PPoly):
-        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly with 4 joints), "
-                         f"got {type(traj).__name__}")
-    return traj
+    return check_trajectory(traj, name, joints=4)
+
+
+def _points(points: Any) -> PathPoints:
+    return as_instance("points", points, PathPoints, "a PathPoints")
 
 
 def _new_figure(fig: Figure | None, figsize: tuple[float, float]) -> Figure:
@@ -301,11 +304,8 @@ def figure2(points: PathPoints | None = None, robot: Scara | None = None, elbow:
         With ``.figure``, ``.ax_xy`` and ``.ax_z``.
     """
     robot = _robot(robot)
-    points = example_path() if points is None else points
-    if not isinstance(points, PathPoints):
-        raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
-    if elbow not in ("right", "left"):
-        raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
+    points = example_path() if points is None else _points(points)
+    as_choice("elbow", elbow, ("right", "left"))
     if trajectory is not None:
         _trajectory("trajectory", trajectory)
     fig = _new_figure(fig, (9.0, 4.6))
@@ -461,11 +461,7 @@ def figure3(trajectory: Trajectory, robot: Scara | None = None,
     """
     robot = _robot(robot)
     _trajectory("trajectory", trajectory)
-    if points is not None and not isinstance(points, PathPoints):
-        raise ValueError(f"`points` must be a PathPoints, got {type(points).__name__}")
-    if trajectory.c.shape[2:] != (4,):
-        raise ValueError(f"`trajectory` must have 4 joints, got coefficients of shape "
-                         f"{trajectory.c.shape}")
+    points = None if points is None else _points(points)
     fig = _new_figure(fig, (13.0 if cartesian else 11.0, 6.0))
     axes, ax_path = _profile_axes(fig, cartesian)
     color = METHOD_COLORS.get(getattr(trajectory, "method", ""), "C7")
@@ -691,11 +687,9 @@ def plot_tracking(run: "RunRecord", ax: Sequence[Axes] | None = None,
     """
     from ..robot_side.controller import RunRecord
 
-    if not isinstance(run, RunRecord):
-        raise ValueError(f"`run` must be a RunRecord from execute(), got {type(run).__name__}")
-    bad = [j for j in joints if isinstance(j, bool) or j not in (0, 1, 2, 3)]
-    if bad:
-        raise ValueError(f"`joints` must be joint indices 0..3, got {bad[0]!r}")
+    as_instance("run", run, RunRecord, "a RunRecord from execute()")
+    joints = [as_int(f"joints[{k}]", j, minimum=0, maximum=3, what="a joint index 0..3")
+              for k, j in enumerate(joints)]
     if ax is None:
         fig = _new_figure(None, (8.0, 6.0))
         ax = fig.subplots(2, 1, sharex=True)

@@ -37,7 +37,8 @@ The derivation (:func:`derive_system`)
    (row i belongs to knot i+1) and its scaling (the interior diagonal is
    ``2(Δt_i + Δt_{i+1})`` and b carries the factor 6).
 
-The derivation uses nothing of :mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points` (only
+The derivation uses nothing of :mod:`scara_lab.trajectories.natural` and
+:mod:`scara_lab.trajectories.virtual_points` (only
 :func:`numeric_system` borrows its input checks and default virtual times);
 the tests compare :func:`numeric_system` with
 :func:`scara_lab.virtual_point_spline`.
@@ -100,7 +101,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 import sympy as sp
 
-from .._validate import as_path_values, as_per_joint, as_times
+from .._validate import as_choice, as_int, as_path_values, as_per_joint, as_times
 
 __all__ = [
     "dt",
@@ -163,9 +164,7 @@ TAU = sp.Symbol("τ", real=True)        # local time on a segment, τ = t - t_k
 
 
 def _check_n(n: Any) -> int:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-        raise ValueError(f"`n` (the number of path points) must be an integer ≥ 2, got {n!r}")
-    return int(n)
+    return as_int("n", n, minimum=2, what="an integer ≥ 2 (the number of path points)")
 
 
 def _rest_substitution(n: int) -> dict[sp.Symbol, int]:
@@ -495,8 +494,7 @@ def printed_system(n: int, rest_to_rest: bool = False,
     and eqs. (2)–(4) for a generic segment k.
     """
     n = _check_n(n)
-    if superdiagonal not in ("literal", "intended"):
-        raise ValueError(f"`superdiagonal` must be 'literal' or 'intended', got {superdiagonal!r}")
+    as_choice("superdiagonal", superdiagonal, ("literal", "intended"))
     D, Q, V, M = dt, q, qd, qdd
     N = n
     out: list[PrintedFormula] = []
@@ -795,8 +793,7 @@ def numeric_system(t: Any, q_path: Any, v0: Any = 0.0, vf: Any = 0.0, a0: Any = 
     """
     from ..trajectories.virtual_points import _check_virtual_times, default_virtual_times
 
-    if source not in ("derived", "printed"):
-        raise ValueError(f"`source` must be 'derived' or 'printed', got {source!r}")
+    as_choice("source", source, ("derived", "printed"))
     t = as_times("t", t)
     qp = as_path_values("q_path", q_path, t.size)
     n = t.size

@@ -225,8 +225,8 @@ def read_path_csv(path: str | os.PathLike) -> tuple[PathPoints, np.ndarray | Non
 
 
 #: A plain decimal number: what a path file means by one (``float`` takes more).
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:nan|inf|infinity)",
-                     re.IGNORECASE | re.ASCII)
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+                     r"|[+-]?(?:nan|inf|infinity)", re.IGNORECASE | re.ASCII)
 
 
 def _is_number(text: str) -> bool:

@@ -21,7 +21,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._validate import as_finite_array
+from .._validate import as_choice, as_finite_array
 
 __all__ = ["Scara", "UnreachableError", "JOINT_NAMES", "JOINT_UNITS", "POSE_NAMES", "as_robot",
            "SINGULARITY_SIN"]
@@ -166,8 +166,7 @@ class Scara:
             Naming the first unreachable point: outside the reachable annulus,
             z outside the stroke, or beyond a joint limit.
         """
-        if elbow not in ("right", "left"):
-            raise ValueError(f'`elbow` must be "right" or "left", got {elbow!r}')
+        as_choice("elbow", elbow, ("right", "left"))
         p = as_finite_array("pose", pose)
         if p.shape[-1:] != (4,):
             raise ValueError(f"`pose` must end in 4 values (x, y, z, φ), got shape {p.shape}")

@@ -170,7 +170,7 @@ def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None
         or holding coefficients or breakpoints that are not finite.
     """
     if not isinstance(traj, PPoly):
-        raise ValueError(f"`{name}` must be a trajectory (a scipy.interpolate.PPoly), got "
+        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly), got "
                          f"{type(traj).__name__}")
     c = traj.c
     if c.shape[0] - 1 > max_degree:
