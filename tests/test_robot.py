@@ -63,9 +63,26 @@ def test_vectorised_over_leading_axes():
 
 def test_unreachable_outside_annulus_names_point():
     poses = np.array([[0.4, 0.0, 0.1, 0.0], [0.7, 0.0, 0.1, 0.0]])
-    with pytest.raises(UnreachableError, match=r"point 1 .* outside the reachable annulus: r = 0.7 m, valid 0.05 m ≤ r ≤ 0.6 m"):
+    with pytest.raises(UnreachableError, match=r"point 1 .* outside the reachable annulus: r = 0.7 m, valid 0.1676 m ≤ r ≤ 0.6 m"):
         robot.ik(poses)
     assert issubclass(UnreachableError, ValueError)
+
+
+def test_the_annulus_named_is_the_one_the_elbow_limits_allow():
+    # Regression: the message said "valid 0.05 m ≤ r ≤ 0.6 m" (|l1 - l2|, the geometry alone)
+    # while the elbow's ±2.6 rad keep the tool 0.1676 m away; r = 0.1 m failed with that text.
+    r_min, r_max = robot.reach
+    assert r_min == pytest.approx(0.1676, abs=5e-5)
+    with pytest.raises(UnreachableError, match=r"r = 0.1 m, valid 0.1676 m ≤ r ≤ 0.6 m \(the "
+                                               r"elbow's limit of 2.6 rad") as info:
+        robot.ik([0.1, 0.0, 0.1, 0.0])
+    assert info.value.point == 0
+    # Without the limits only the geometry counts, and the message says so.
+    robot.ik([0.1, 0.0, 0.1, 0.0], check_limits=False)
+    with pytest.raises(UnreachableError, match=r"valid 0.05 m ≤ r ≤ 0.6 m$"):
+        robot.ik([0.02, 0.0, 0.1, 0.0], check_limits=False)
+    # Exactly on the inner boundary is reachable.
+    robot.ik([r_min, 0.0, 0.1, 0.0])
 
 
 def test_unreachable_z_and_joint_limit():

@@ -173,14 +173,27 @@ class Scara:
         x, y, z, phi = np.moveaxis(p, -1, 0)
         r2 = x * x + y * y
         c2 = (r2 - self.l1**2 - self.l2**2) / (2 * self.l1 * self.l2)
-        outside = np.abs(c2) > 1 + 1e-12
+        # The annulus the tool reaches: the geometry alone gives |l1 - l2| ≤ r ≤ l1 + l2;
+        # with the limits checked, the elbow's limit on this branch keeps it further out.
+        c2_max = 1.0
+        if check_limits:
+            lim = self.joint_limits[1, 1] if elbow == "right" else -self.joint_limits[1, 0]
+            c2_min = float(np.cos(min(lim, np.pi)))
+        else:
+            c2_min = -1.0
+        outside = (c2 > c2_max + 1e-12) | (c2 < c2_min - 1e-12)
         if outside.any():
             i = _index(outside)
             r = float(np.sqrt(r2[i]))
+            r_min = np.sqrt(self.l1**2 + self.l2**2 + 2 * self.l1 * self.l2 * c2_min)
+            why = ""
+            if check_limits and r >= abs(self.l1 - self.l2) and c2_min > -1.0:
+                why = (f" (the elbow's limit of {lim:.4g} rad keeps the tool at least "
+                       f"{r_min:.4g} m from the base)")
             raise UnreachableError(
                 f"point {_fmt(i)} (x={float(x[i]):.4g} m, y={float(y[i]):.4g} m) is outside the "
-                f"reachable annulus: r = {r:.4g} m, valid {abs(self.l1 - self.l2):.4g} m ≤ r ≤ "
-                f"{self.l1 + self.l2:.4g} m", point=_point(i)
+                f"reachable annulus: r = {r:.4g} m, valid {r_min:.4g} m ≤ r ≤ "
+                f"{self.l1 + self.l2:.4g} m{why}", point=_point(i)
             )
         t2 = np.arccos(np.clip(c2, -1.0, 1.0))
         if elbow == "left":
@@ -310,7 +323,11 @@ class Scara:
     # ------------------------------------------------------------------ workspace
     @property
     def reach(self) -> tuple[float, float]:
-        """Inner and outer radius of the reachable xy annulus, elbow limits included."""
+        """Inner and outer radius of the reachable xy annulus, elbow limits included.
+
+        The inner radius is that of the branch whose elbow limit is smaller
+        (both branches have the same one for symmetric limits).
+        """
         t2max = min(abs(self.joint_limits[1, 0]), abs(self.joint_limits[1, 1]))
         r_min = np.sqrt(self.l1**2 + self.l2**2 + 2 * self.l1 * self.l2 * np.cos(t2max))
         return float(r_min), self.l1 + self.l2
