@@ -21,7 +21,8 @@ from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .trajectories import methods
 from .trajectories import (LimitViolation, Trajectory, check_limits, default_virtual_times,
-                           minimum_time, natural_spline, peak_values, plan_trajectory, sample,
+                           hermite_spline, heuristic_velocities, minimum_time, natural_spline,
+                           parabolic_blends, peak_values, plan_trajectory, quintic_spline, sample,
                            scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
                            virtual_point_spline)
 from .course.teach import TeachInModel
@@ -45,6 +46,10 @@ __all__ = [
     "natural_spline",
     "virtual_point_spline",
     "default_virtual_times",
+    "hermite_spline",
+    "heuristic_velocities",
+    "quintic_spline",
+    "parabolic_blends",
     "trapezoidal",
     "minimum_time",
     "sample",

@@ -22,6 +22,7 @@ __all__ = [
     "as_times",
     "as_path_values",
     "as_per_joint",
+    "as_shaped_like",
     "first_bad_index",
 ]
 
@@ -249,3 +250,17 @@ def as_per_joint(name: str, value: Any, joints: tuple[int, ...], *,
         i = first_bad_index(out <= 0)
         raise ValueError(f"`{name}` must be positive, but `{name}[{i}]` is {out[i]:g}")
     return out
+
+
+def as_shaped_like(name: str, value: Any, shape: tuple[int, ...], like: str, *,
+                   allow_nan: bool = False) -> np.ndarray:
+    """Values with exactly ``shape``, the shape of the argument ``like`` (e.g. ``qd`` like ``q``).
+
+    Finite (or NaN where ``allow_nan``: an entry left free).  The message
+    names both arguments, or the first entry that is not finite.
+    """
+    v = as_finite_array(name, value, allow_nan=allow_nan)
+    if v.shape != tuple(shape):
+        raise ValueError(f"`{name}` must have the shape of `{like}`, {tuple(shape)} (one row per "
+                         f"path point), got shape {v.shape}")
+    return v

@@ -125,7 +125,7 @@ def _scale(value: Any, quantity: str, s: float, t0: float) -> Any:
         return value
     arr = np.asarray(value, dtype=float)
     out = t0 + s * (arr - t0) if power is None else arr * s**power
-    return out.tolist()
+    return _plain(out)                    # a free per-point entry stays None, not NaN
 
 
 @dataclass(frozen=True)
