@@ -25,10 +25,12 @@ import csv
 import os
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
+
+import numpy as np
 
 from .controller_files import files
-from .robot.path import example_path, joint_path, read_path_csv
+from .robot.path import PathPoints, example_path, joint_conditions, joint_path, read_path_csv
 from .robot.scara import Scara, UnreachableError
 from .trajectories import methods
 from .trajectories.plan import plan_trajectory
@@ -89,10 +91,15 @@ def _build_parser() -> argparse.ArgumentParser:
         description=(
             "Path points -> inverse kinematics -> trajectory -> the reference file (one line "
             "per tick) and the coefficient file (one line per segment) in DIR.\n\n"
-            "PATH.csv has a header row t,x,y,z,phi (s, m, m, m, rad) and one row per point;\n"
-            "optional columns vx,vy,vz,vphi (m/s, rad/s) give the tool's velocity at the first\n"
-            "and the last point (methods that take v0 and vf) and stay empty or 0 on the\n"
-            "other rows. Without PATH.csv the built-in example path is planned.\n\n"
+            "PATH.csv has a header row t,x,y,z,phi (s, m, m, m, rad) and one row per point.\n"
+            "Optional columns vx,vy,vz,vphi (m/s, rad/s) and ax,ay,az,aphi (m/s², rad/s²) give\n"
+            "the tool's velocity and acceleration at a point: all four of a group on a row, or\n"
+            "all four empty (free: computed by the method, or its default). Methods that take\n"
+            "them at every point (hermite: velocities; quintic: velocities and accelerations)\n"
+            "use every row; methods with end conditions (virtual: v0, vf, a0, af; heuristic:\n"
+            "v0, vf) use the first and the last row, and the other rows stay empty or 0; the\n"
+            "others take none. A non-zero value a method cannot honour is an error that says\n"
+            "which methods take it. Without PATH.csv the built-in example path is planned.\n\n"
             "methods:\n" + _methods_help()))
     plan.add_argument("csv", nargs="?", metavar="PATH.csv", type=Path,
                       help="path points (default: the built-in example path)")
@@ -126,11 +133,10 @@ def _build_parser() -> argparse.ArgumentParser:
 # ----------------------------------------------------------------------------- commands
 def _cmd_plan(args: argparse.Namespace) -> int:
     robot = Scara()
-    end_velocities = None
     if args.csv is None:
         points, source = example_path(), "the built-in example path"
     else:
-        points, end_velocities = read_path_csv(args.csv)
+        points, _ = read_path_csv(args.csv)
         source = str(args.csv)
     try:
         q = joint_path(points.t, points.poses, robot, args.elbow)
@@ -139,16 +145,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             raise
         raise ValueError(f"{args.csv}{_line_of_point(args.csv, exc.point)}: {exc}") from None
     method = methods.get(args.method)
-    conditions = {}
-    if end_velocities is not None and (end_velocities != 0).any():
-        if not (method.accepts("v0") and method.accepts("vf")):
-            takers = ", ".join(methods.accepting("v0")) or "none"
-            raise ValueError(f"{args.csv}: the velocity columns are end conditions, which the "
-                             f"{method.name} method does not take; use --method "
-                             f"{' or '.join(takers.split(', '))}, or leave them empty")
-        for key, i in (("v0", 0), ("vf", -1)):
-            what = f"{args.csv}{_line_of_point(args.csv, i % len(points.t))}"
-            conditions[key] = robot.joint_velocity(q[i], end_velocities[i], what=what)
+    conditions = {} if args.csv is None else _csv_conditions(args.csv, points, q, method, robot)
     traj = plan_trajectory(points.t, q, method.name, robot, **conditions)
     if args.scale_to_limits:
         traj = scale_to_limits(traj, robot)
@@ -179,14 +176,85 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_LIMITS
 
 
+#: The end conditions that stand for the first and the last row's columns.
+_END_CONDITIONS = {"velocity": ("v0", "vf"), "acceleration": ("a0", "af")}
+_COLUMNS = {"velocity": "vx,vy,vz,vphi", "acceleration": "ax,ay,az,aphi"}
+
+
+def _per_point_condition(method: methods.Method, quantity: str) -> str | None:
+    """The method's per-point condition of this quantity (``"qd"``, ``"qdd"``), if any."""
+    for c in method.conditions:
+        if c.shape == "per_point" and c.quantity == quantity:
+            return c.name
+    return None
+
+
+def _takers(quantity: str, per_point_only: bool = False) -> str:
+    """"virtual, hermite or quintic": the registered methods that honour these columns."""
+    names = [m.name for m in methods.all_methods()
+             if _per_point_condition(m, quantity)
+             or (not per_point_only and all(m.accepts(k) for k in _END_CONDITIONS[quantity]))]
+    return " or ".join(", ".join(names).rsplit(", ", 1)) if names else "none"
+
+
+def _csv_conditions(csv_path: Path, points: PathPoints, q: np.ndarray, method: methods.Method,
+                    robot: Scara) -> dict[str, Any]:
+    """The method's conditions from the CSV's velocity and acceleration columns.
+
+    A method with a per-point condition of the quantity takes every row (NaN
+    rows free); one with end conditions takes the first and the last row and
+    tolerates only empty or zero interior rows (the layout before per-point
+    columns); any other method tolerates only empty or zero values.  What a
+    method cannot honour is a ValueError naming the line and the methods
+    that can.
+    """
+    lines = _data_lines(csv_path)
+    where = lambda i: f"{csv_path}, line {lines[i]}"          # noqa: E731
+    qd, qdd = joint_conditions(points, q, robot, where=where)
+    conditions: dict[str, Any] = {}
+    for quantity, joint_values, tool_values in (("velocity", qd, points.velocities),
+                                                ("acceleration", qdd, points.accelerations)):
+        if joint_values is None:
+            continue
+        given = ~np.isnan(tool_values[:, 0])
+        nonzero = given & np.any(np.nan_to_num(tool_values) != 0, axis=1)
+        columns = _COLUMNS[quantity]
+        per_point = _per_point_condition(method, quantity)
+        ends = _END_CONDITIONS[quantity]
+        if per_point is not None:
+            conditions[per_point] = joint_values
+        elif all(method.accepts(k) for k in ends):
+            inner = np.flatnonzero(nonzero[1:-1])
+            if inner.size:
+                raise ValueError(
+                    f"{where(int(inner[0]) + 1)}: a {quantity} on an interior point, which the "
+                    f"{method.name} method cannot honour (it takes {ends[0]} and {ends[1]}, the "
+                    f"first and the last row); use --method {_takers(quantity, True)} to impose "
+                    f"it, or leave {columns} empty there")
+            for key, i in zip(ends, (0, -1)):
+                if given[i]:
+                    conditions[key] = joint_values[i]
+        elif nonzero.any():
+            raise ValueError(
+                f"{where(int(np.argmax(nonzero)))}: the {method.name} method takes no "
+                f"{quantity} conditions ({columns}); use --method {_takers(quantity)}, or leave "
+                f"them empty")
+    return conditions
+
+
+def _data_lines(csv_path: Path) -> list[int]:
+    """File line numbers of the data rows of a path CSV (point i is on ``lines[i]``)."""
+    with open(csv_path, newline="", encoding="utf-8-sig") as f:
+        lines = [i + 1 for i, row in enumerate(csv.reader(f)) if any(c.strip() for c in row)]
+    return lines[1:]                         # skip the header row
+
+
 def _line_of_point(csv_path: Path, point: int | None) -> str:
     """", line N" for the data row of point ``point`` (0-based) of a path CSV."""
     if not isinstance(point, int):
         return ""
-    with open(csv_path, newline="", encoding="utf-8-sig") as f:
-        lines = [i + 1 for i, row in enumerate(csv.reader(f)) if any(c.strip() for c in row)]
-    i = point + 1                            # skip the header row
-    return f", line {lines[i]}" if i < len(lines) else ""
+    lines = _data_lines(csv_path)
+    return f", line {lines[point]}" if 0 <= point < len(lines) else ""
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:

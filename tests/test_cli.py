@@ -37,7 +37,8 @@ GOOD_ROWS = [(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.35, 0.12, 0.16, 0.7),
 
 
 # ---------------------------------------------------------------------------- plan
-@pytest.mark.parametrize("method", ["virtual", "natural", "trapezoidal"])
+@pytest.mark.parametrize("method", ["virtual", "natural", "trapezoidal", "hermite", "heuristic",
+                                    "quintic", "parabolic_blends"])
 def test_plan_the_example_path(tmp_path, capsys, method):
     status, out, err = run(capsys, "plan", "--method", method, "--out", str(tmp_path / "out"))
     assert status == 0 and err == ""
@@ -121,6 +122,131 @@ def test_plan_end_velocities_need_the_virtual_method(tmp_path, capsys):
     status, out, err = run(capsys, "plan", str(path), "--method", "natural", "--out",
                            str(tmp_path / "o"))
     assert status == 1 and "--method virtual" in one_line(err)
+
+
+# ---------------------------------------------------------------------------- per-point columns
+# Tool velocities / accelerations on the CSV rows, checked independently of the Jacobian that
+# converts them: by central differences of the forward kinematics along the planned trajectory.
+FIVE_ROWS = [(0.0, 0.45, -0.2, 0.02, 0.0), (0.8, 0.42, -0.02, 0.12, 0.3),
+             (1.6, 0.35, 0.12, 0.16, 0.7), (2.4, 0.2, 0.32, 0.14, 1.1),
+             (3.2, 0.05, 0.42, 0.1, 1.4)]
+EMPTY = ("",) * 4
+
+
+def tool_rates(traj, t, h=1e-4):
+    """Tool velocity and acceleration at time t, by differences of fk along the trajectory.
+
+    Second-order one-sided differences inside the segment after t (before t at the end), so
+    that an acceleration or jerk jump at a path point does not blur them.
+    """
+    fk = Scara().fk
+    h = -h if t >= traj.x[-1] else h
+    p = [fk(traj(t + k * h)) for k in range(4)]
+    return ((-3 * p[0] + 4 * p[1] - p[2]) / (2 * h),
+            (2 * p[0] - 5 * p[1] + 4 * p[2] - p[3]) / (h * h))
+
+
+def test_plan_hermite_honours_a_velocity_on_every_row(tmp_path, capsys):
+    v = {0: (0.05, 0.0, 0.0, 0.0), 2: (-0.1, 0.15, 0.02, 0.4), 4: (0.0, 0.0, 0.0, 0.0)}
+    rows = [r + v.get(i, EMPTY) for i, r in enumerate(FIVE_ROWS)]
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi")
+    status, out, err = run(capsys, "plan", str(path), "--method", "hermite", "--out",
+                           str(tmp_path / "o"))
+    assert status == 0, err
+    traj = read_coefficient_file(tmp_path / "o" / "coefficients.txt")
+    assert traj.method == "hermite"
+    t = np.array([r[0] for r in FIVE_ROWS])
+    for i, want in v.items():
+        np.testing.assert_allclose(tool_rates(traj, t[i])[0], want, atol=1e-6)
+    # The free points got the heuristic velocity (in joint space).
+    q = read_reference_file(tmp_path / "o" / "reference.txt")
+    from scara_lab import heuristic_velocities, joint_path
+    qj = joint_path(t, np.array([r[1:] for r in FIVE_ROWS]))
+    np.testing.assert_allclose(traj(t[[1, 3]], 1), heuristic_velocities(t, qj)[[1, 3]],
+                               atol=1e-12)
+    assert q.method == "hermite"
+
+
+def test_plan_quintic_honours_velocities_and_accelerations(tmp_path, capsys):
+    # Needs the degree-generic coefficient and reference files (another branch).
+    v = {1: (0.0, 0.2, 0.05, 0.3), 3: (-0.15, 0.1, 0.0, 0.2)}
+    a = {1: (0.3, -0.2, 0.0, 0.5), 2: (0.0, 0.0, -0.1, 0.0)}
+    rows = [r + v.get(i, EMPTY) + a.get(i, EMPTY) for i, r in enumerate(FIVE_ROWS)]
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi,ax,ay,az,aphi")
+    status, out, err = run(capsys, "plan", str(path), "--method", "quintic", "--out",
+                           str(tmp_path / "o"))
+    assert status == 0, err
+    traj = read_coefficient_file(tmp_path / "o" / "coefficients.txt")
+    assert traj.method == "quintic" and traj.degree == 5
+    t = np.array([r[0] for r in FIVE_ROWS])
+    for i, want in v.items():
+        np.testing.assert_allclose(tool_rates(traj, t[i])[0], want, atol=1e-6)
+    for i, want in a.items():
+        np.testing.assert_allclose(tool_rates(traj, t[i])[1], want, atol=1e-4)
+
+
+def test_plan_virtual_takes_end_accelerations_from_the_end_rows(tmp_path, capsys):
+    rows = [r + EMPTY + EMPTY for r in FIVE_ROWS]
+    rows[0] = FIVE_ROWS[0] + (0.05, 0.0, 0.0, 0.0) + (0.2, 0.1, 0.0, 0.0)
+    rows[-1] = FIVE_ROWS[-1] + EMPTY + (0.0, -0.1, 0.0, 0.0)
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi,ax,ay,az,aphi")
+    status, out, err = run(capsys, "plan", str(path), "--out", str(tmp_path / "o"))
+    assert status == 0, err
+    traj = read_coefficient_file(tmp_path / "o" / "coefficients.txt")
+    v0, a0 = tool_rates(traj, 0.0)
+    vf, af = tool_rates(traj, 3.2)
+    np.testing.assert_allclose(v0, [0.05, 0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(a0, [0.2, 0.1, 0, 0], atol=1e-4)
+    np.testing.assert_allclose(vf, 0.0, atol=1e-6)          # an empty end row: rest, as before
+    np.testing.assert_allclose(af, [0, -0.1, 0, 0], atol=1e-4)
+
+
+@pytest.mark.parametrize("method, header, rows, match", [
+    ("virtual", "v", {2: (0.1, 0, 0, 0)},
+     r"points.csv, line 4: a velocity on an interior point, which the virtual method cannot "
+     r"honour .*use --method hermite or quintic"),
+    ("heuristic", "v", {1: (0.1, 0, 0, 0)},
+     r"line 3: a velocity on an interior point, which the heuristic method"),
+    ("natural", "v", {4: (0, 0.1, 0, 0)},
+     r"line 6: the natural method takes no velocity conditions \(vx,vy,vz,vphi\); use "
+     r"--method virtual, hermite, heuristic or quintic"),
+    ("parabolic_blends", "v", {0: (0.1, 0, 0, 0)}, r"line 2: the parabolic_blends method takes no"),
+    ("hermite", "a", {1: (0.1, 0, 0, 0)},
+     r"line 3: the hermite method takes no acceleration conditions \(ax,ay,az,aphi\); use "
+     r"--method virtual or quintic"),
+    ("virtual", "a", {3: (0.1, 0, 0, 0)}, r"line 5: an acceleration|line 5: a acceleration"),
+])
+def test_plan_refuses_a_column_the_method_cannot_honour(tmp_path, capsys, method, header, rows,
+                                                        match):
+    cols = "vx,vy,vz,vphi" if header == "v" else "ax,ay,az,aphi"
+    data = [r + rows.get(i, EMPTY) for i, r in enumerate(FIVE_ROWS)]
+    path = csv_file(tmp_path, data, "t,x,y,z,phi," + cols)
+    status, out, err = run(capsys, "plan", str(path), "--method", method, "--out",
+                           str(tmp_path / "o"))
+    assert status == 1
+    assert re.search(match, one_line(err)), err
+    assert not (tmp_path / "o").exists()
+
+
+def test_plan_zero_or_empty_columns_stay_harmless_for_every_method(tmp_path, capsys):
+    # The layout before per-point columns: zeros on the rows a method does not use.
+    data = [r + (0, 0, 0, 0) for r in FIVE_ROWS]
+    path = csv_file(tmp_path, data, "t,x,y,z,phi,vx,vy,vz,vphi")
+    for method in ("natural", "virtual", "heuristic", "parabolic_blends", "hermite"):
+        status, out, err = run(capsys, "plan", str(path), "--method", method, "--out",
+                               str(tmp_path / method))
+        assert status == 0, (method, err)
+    # ... and for hermite a zero is a condition: the arm stops at every point.
+    traj = read_coefficient_file(tmp_path / "hermite" / "coefficients.txt")
+    np.testing.assert_allclose(traj(np.array([r[0] for r in FIVE_ROWS]), 1), 0.0, atol=1e-12)
+
+
+def test_plan_refuses_a_velocity_at_a_singular_point_with_its_line(tmp_path, capsys):
+    rows = [(0.0, 0.6, 0.0, 0.1, 0.0) + (0.1, 0.0, 0.0, 0.0), (1.0, 0.4, 0.2, 0.1, 0.0) + EMPTY]
+    path = csv_file(tmp_path, rows, "t,x,y,z,phi,vx,vy,vz,vphi")
+    status, out, err = run(capsys, "plan", str(path), "--method", "hermite", "--out",
+                           str(tmp_path / "o"))
+    assert status == 1 and re.search(r"points.csv, line 2: .*singular", one_line(err)), err
 
 
 def test_plan_missing_csv_and_unwritable_out(tmp_path, capsys):
