@@ -33,7 +33,7 @@ from .controller_files import files
 from .robot.path import PathPoints, example_path, joint_conditions, joint_path, read_path_csv
 from .robot.scara import Scara, UnreachableError
 from .trajectories import methods
-from .trajectories.plan import plan_trajectory
+from .trajectories.plan import END_CONDITIONS, honoured_points, plan_trajectory, point_conditions
 from .trajectories.timing import check_limits, sample_times, scale_to_limits
 
 PROG = "python -m scara_lab"
@@ -176,24 +176,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_LIMITS
 
 
-#: The end conditions that stand for the first and the last row's columns.
-_END_CONDITIONS = {"velocity": ("v0", "vf"), "acceleration": ("a0", "af")}
 _COLUMNS = {"velocity": "vx,vy,vz,vphi", "acceleration": "ax,ay,az,aphi"}
-
-
-def _per_point_condition(method: methods.Method, quantity: str) -> str | None:
-    """The method's per-point condition of this quantity (``"qd"``, ``"qdd"``), if any."""
-    for c in method.conditions:
-        if c.shape == "per_point" and c.quantity == quantity:
-            return c.name
-    return None
 
 
 def _takers(quantity: str, per_point_only: bool = False) -> str:
     """"virtual, hermite or quintic": the registered methods that honour these columns."""
     names = [m.name for m in methods.all_methods()
-             if _per_point_condition(m, quantity)
-             or (not per_point_only and all(m.accepts(k) for k in _END_CONDITIONS[quantity]))]
+             if (honoured_points(m, quantity, 3)[1] if per_point_only
+                 else honoured_points(m, quantity, 3).any())]
     return " or ".join(", ".join(names).rsplit(", ", 1)) if names else "none"
 
 
@@ -210,36 +200,29 @@ def _csv_conditions(csv_path: Path, points: PathPoints, q: np.ndarray, method: m
     """
     lines = _data_lines(csv_path)
     where = lambda i: f"{csv_path}, line {lines[i]}"          # noqa: E731
-    qd, qdd = joint_conditions(points, q, robot, where=where)
-    conditions: dict[str, Any] = {}
-    for quantity, joint_values, tool_values in (("velocity", qd, points.velocities),
-                                                ("acceleration", qdd, points.accelerations)):
-        if joint_values is None:
+    for quantity, tool_values in (("velocity", points.velocities),
+                                  ("acceleration", points.accelerations)):
+        if tool_values is None:
             continue
-        given = ~np.isnan(tool_values[:, 0])
-        nonzero = given & np.any(np.nan_to_num(tool_values) != 0, axis=1)
+        nonzero = ~np.isnan(tool_values[:, 0]) & np.any(np.nan_to_num(tool_values) != 0, axis=1)
+        refused = np.flatnonzero(nonzero & ~honoured_points(method, quantity, len(nonzero)))
+        if not refused.size:
+            continue
+        i = int(refused[0])
         columns = _COLUMNS[quantity]
-        per_point = _per_point_condition(method, quantity)
-        ends = _END_CONDITIONS[quantity]
-        if per_point is not None:
-            conditions[per_point] = joint_values
-        elif all(method.accepts(k) for k in ends):
-            inner = np.flatnonzero(nonzero[1:-1])
-            if inner.size:
-                raise ValueError(
-                    f"{where(int(inner[0]) + 1)}: a {quantity} on an interior point, which the "
-                    f"{method.name} method cannot honour (it takes {ends[0]} and {ends[1]}, the "
-                    f"first and the last row); use --method {_takers(quantity, True)} to impose "
-                    f"it, or leave {columns} empty there")
-            for key, i in zip(ends, (0, -1)):
-                if given[i]:
-                    conditions[key] = joint_values[i]
-        elif nonzero.any():
+        if honoured_points(method, quantity, len(nonzero)).any():
+            ends = END_CONDITIONS[quantity]
             raise ValueError(
-                f"{where(int(np.argmax(nonzero)))}: the {method.name} method takes no "
-                f"{quantity} conditions ({columns}); use --method {_takers(quantity)}, or leave "
-                f"them empty")
-    return conditions
+                f"{where(i)}: a{'n' if quantity[0] == 'a' else ''} {quantity} on an interior "
+                f"point, which the {method.name} method cannot honour (it takes {ends[0]} and "
+                f"{ends[1]}, the first and the last row); use --method "
+                f"{_takers(quantity, True)} to impose it, or leave {columns} empty there")
+        raise ValueError(f"{where(i)}: the {method.name} method takes no {quantity} conditions "
+                         f"({columns}); use --method {_takers(quantity)}, or leave them empty")
+    qd, qdd = joint_conditions(points, q, robot, where=where)
+    # Rows the method does not use (empty, or zero as in the layout before per-point columns)
+    # drop out here.
+    return point_conditions(method, qd, qdd)
 
 
 def _data_lines(csv_path: Path) -> list[int]:

@@ -194,3 +194,56 @@ def test_bad_edits_are_named_and_keep_the_state(model, call, match):
     with pytest.raises(ValueError, match=match):
         call(model)
     assert model.result.revision == before
+
+
+# ---------------------------------------------------------------------- any two methods (issue 13)
+def test_virtual_against_the_heuristic_hermite_cubics():
+    from scipy.interpolate import CubicHermiteSpline
+    m = ComparisonModel(methods=("virtual", "heuristic"))
+    assert m.takes("v0") == ("virtual", "heuristic") and m.takes("a0") == ("virtual",)
+    r = m.set_end_conditions(v0=0.3, vf=-0.2, a0=1.0)
+    ro = r.readouts["heuristic"]
+    # The heuristic cubics start and end with the imposed velocities, not the accelerations.
+    assert (ro.v_start, ro.v_end) == pytest.approx((0.3, -0.2), abs=1e-12)
+    assert abs(ro.a_start - 1.0) > 1e-3
+    # Independent: scipy's Hermite spline through the rule's velocities, worked here by hand.
+    t, q = m.t, m.q[:, 0]
+    s = np.diff(q) / np.diff(t)
+    qd = np.r_[0.3, np.where(np.sign(s[:-1]) == np.sign(s[1:]), 0.5 * (s[:-1] + s[1:]), 0.0),
+               -0.2]
+    ref = CubicHermiteSpline(t, q, qd)
+    grid, qq, qqd, qqdd = r.curves["heuristic"]
+    np.testing.assert_allclose(qq, ref(grid), atol=1e-12)
+    np.testing.assert_allclose(qqd, ref(grid, 1), atol=1e-12)
+    # Peaks are exact (dense sampling comes within a hair below).
+    peak = np.abs(dense(r.trajectories["heuristic"], 2)).max(axis=0)
+    np.testing.assert_allclose(ro.peak_acceleration, peak, rtol=1e-6)
+
+
+@pytest.mark.parametrize("name, quantities", [("hermite", ("v0", "vf")),
+                                              ("quintic", ("v0", "vf", "a0", "af"))])
+def test_per_point_methods_take_the_end_sliders_as_their_end_rows(name, quantities):
+    m = ComparisonModel(methods=("virtual", name))
+    assert all(name in m.takes(k) for k in quantities)
+    r = m.set_end_conditions(v0=0.3, vf=-0.2, a0=1.5, af=-0.5)
+    ro = r.readouts[name]
+    got = {"v0": ro.v_start, "vf": ro.v_end, "a0": ro.a_start, "af": ro.a_end}
+    for k in quantities:
+        assert got[k] == pytest.approx(m.end_conditions()[k], abs=1e-9)
+    traj = r.trajectories[name]
+    np.testing.assert_allclose(traj(m.t), m.q, atol=1e-10)         # through every point
+    # Interior points: the heuristic rule (the method's free entries).
+    np.testing.assert_allclose(traj(m.t[1:-1], 1), sl.heuristic_velocities(m.t, m.q)[1:-1],
+                               atol=1e-12)
+
+
+def test_parabolic_blends_in_the_comparison_take_no_end_conditions():
+    m = ComparisonModel(methods=("natural", "parabolic_blends"))
+    assert m.takes("v0") == ()
+    r = m.set_end_conditions(v0=0.5)
+    ro = r.readouts["parabolic_blends"]
+    assert (ro.v_start, ro.v_end) == pytest.approx((0.0, 0.0), abs=1e-12)   # rest at both ends
+    assert ro.peak_acceleration[0] == pytest.approx(m.robot.acceleration_limits[0])
+    assert r.virtual_method is None
+    m.set_methods(("quintic", "parabolic_blends"))
+    assert m.result.methods == ("quintic", "parabolic_blends")

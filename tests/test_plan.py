@@ -29,8 +29,9 @@ def test_plan_trajectory_methods():
 def test_plan_trajectory_errors():
     with pytest.raises(ValueError, match="one of 'natural', 'virtual', 'trapezoidal'"):
         plan_trajectory(PATH.t, Q, "cubic")
+    # (Before issue 13 only the virtual method took v0; the heuristic Hermite cubics do too.)
     with pytest.raises(ValueError, match="the 'natural' method .* takes no conditions; only the "
-                                         "'virtual' method takes it"):
+                                         "'virtual' and 'heuristic' methods take it"):
         plan_trajectory(PATH.t, Q, "natural", v0=[0.1, 0, 0, 0])
     with pytest.raises(ValueError, match="`vf`: the 'trapezoidal' method"):
         plan_trajectory(PATH.t, Q, "trapezoidal", vf=[0.1, 0, 0, 0])
@@ -39,3 +40,41 @@ def test_plan_trajectory_errors():
     with pytest.raises(ValueError, match="`v0`: the 'natural' method"):
         plan_trajectory(PATH.t, Q, "natural", v0=np.zeros(4))
     plan_trajectory(PATH.t, Q, "natural", v0=None)               # None: not given
+
+
+# ---------------------------------------------------------------------------- per-point rates
+def test_honoured_points_read_the_methods_conditions():
+    from scara_lab.trajectories.plan import honoured_points
+    n = 5
+    every, ends, none = [True] * n, [True, False, False, False, True], [False] * n
+    for name, velocity, acceleration in (("hermite", every, none), ("quintic", every, every),
+                                         ("virtual", ends, ends), ("heuristic", ends, none),
+                                         ("natural", none, none), ("trapezoidal", none, none),
+                                         ("parabolic_blends", none, none)):
+        assert honoured_points(name, "velocity", n).tolist() == velocity, name
+        assert honoured_points(name, "acceleration", n).tolist() == acceleration, name
+
+
+def test_point_conditions_give_each_method_its_form():
+    from scara_lab.trajectories.plan import point_conditions
+    qd = np.full((4, 4), np.nan)
+    qd[0], qd[2] = 0.1, 0.2
+    qdd = np.full((4, 4), np.nan)
+    qdd[-1] = -0.5
+    got = point_conditions("hermite", qd, qdd)
+    assert set(got) == {"qd"} and np.array_equal(got["qd"], qd, equal_nan=True)
+    got = point_conditions("quintic", qd, qdd)
+    assert set(got) == {"qd", "qdd"}
+    got = point_conditions("virtual", qd, qdd)                 # the end rows only
+    assert set(got) == {"v0", "af"}
+    np.testing.assert_array_equal(got["v0"], 0.1)
+    np.testing.assert_array_equal(got["af"], -0.5)
+    assert set(point_conditions("heuristic", qd, qdd)) == {"v0"}
+    assert point_conditions("natural", qd, qdd) == {}
+    assert point_conditions("hermite", np.full((4, 4), np.nan)) == {}   # nothing given
+    # Each result plans: the method honours what it was given.
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    q = Q[:4]
+    for name in ("hermite", "quintic", "virtual", "heuristic"):
+        traj = plan_trajectory(t, q, name, **point_conditions(name, qd, qdd))
+        np.testing.assert_allclose(traj(t[0], 1), 0.1, atol=1e-12)

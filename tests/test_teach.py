@@ -238,3 +238,136 @@ def test_bad_construction():
         TeachInModel(samples="many")
     with pytest.raises(ValueError, match="`robot` must be a scara_lab.Scara"):
         TeachInModel(robot="scara")
+
+
+# ---------------------------------------------------------------------- per-point rates (section 3)
+def tool_motion(traj, t, robot, h=1e-4):
+    """Tool velocity and acceleration at t by one-sided differences of fk (independent of J)."""
+    h = -h if t >= traj.x[-1] else h
+    p = [robot.fk(traj(t + k * h)) for k in range(4)]
+    return ((-3 * p[0] + 4 * p[1] - p[2]) / (2 * h),
+            (2 * p[0] - 5 * p[1] + 4 * p[2] - p[3]) / (h * h))
+
+
+def test_hermite_takes_a_velocity_at_every_point(model):
+    model.set_method("hermite")
+    assert model.takes("velocity").all() and not model.takes("acceleration").any()
+    v = np.array([0.05, 0.2, 0.0, 0.5])
+    model.set_velocity(2, v)
+    np.testing.assert_array_equal(model.velocity(2), v)
+    assert model.velocity(1) is None
+    r = model.result
+    np.testing.assert_allclose(tool_motion(r.trajectory, r.t[2], model.robot)[0], v, atol=1e-6)
+    np.testing.assert_allclose(model.tool_rates(2)[0], v, atol=1e-12)
+    assert set(r.conditions) == {"qd"} and np.isnan(r.conditions["qd"][1]).all()
+    # A free point gets the heuristic velocity (in joint space).
+    np.testing.assert_allclose(r.trajectory(r.t[3], 1), sl.heuristic_velocities(r.t, r.q)[3],
+                               atol=1e-12)
+    # Edits keep the imposed velocity with its point.
+    model.add_point(0.3, 0.1, t=0.3)                  # inserted before point 2
+    np.testing.assert_array_equal(model.velocity(3), v)
+    model.delete_point(0)
+    np.testing.assert_array_equal(model.velocity(2), v)
+    model.set_velocity(2, None)
+    assert model.velocity(2) is None and model.result.conditions == {}
+
+
+def test_quintic_takes_velocity_and_acceleration(model):
+    model.set_method("quintic")
+    a = np.array([0.4, -0.3, 0.1, 0.0])
+    model.set_acceleration(3, a)
+    r = model.result
+    np.testing.assert_allclose(tool_motion(r.trajectory, r.t[3], model.robot)[1], a, atol=1e-4)
+    v = np.array([-0.2, 0.1, 0.0, 0.3])
+    model.set_velocity(3, v)
+    vel, acc = tool_motion(model.result.trajectory, r.t[3], model.robot)
+    np.testing.assert_allclose(vel, v, atol=1e-6)
+    np.testing.assert_allclose(acc, a, atol=1e-4)
+    np.testing.assert_allclose(model.tool_rates(3)[1], a, atol=1e-10)
+
+
+def test_end_conditions_methods_take_the_end_points_only(model):
+    assert model.method == "virtual"
+    np.testing.assert_array_equal(model.takes("velocity"), [1, 0, 0, 0, 0, 1])
+    assert model.takes("acceleration", 0) and not model.takes("acceleration", 2)
+    model.set_velocity(5, [0.0, 0.05, 0.0, 0.0])
+    model.set_acceleration(0, [0.2, 0.0, 0.0, 0.0])
+    r = model.result
+    assert set(r.conditions) == {"vf", "a0"}
+    np.testing.assert_allclose(tool_motion(r.trajectory, r.t[-1], model.robot)[0],
+                               [0.0, 0.05, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(tool_motion(r.trajectory, r.t[0], model.robot)[1],
+                               [0.2, 0.0, 0.0, 0.0], atol=1e-4)
+    with pytest.raises(ValueError, match=r"point 2: the 'virtual' method .* takes a velocity at "
+                                         r"the first and the last point only; choose 'hermite' "
+                                         r"or 'quintic'"):
+        model.set_velocity(2, [0.1, 0, 0, 0])
+    model.set_method("heuristic")                      # takes v0, vf; no accelerations
+    assert set(model.result.conditions) == {"vf"}
+    with pytest.raises(ValueError, match="'heuristic' method .* takes an acceleration at no "
+                                         "point; choose 'quintic'"):
+        model.set_acceleration(0, [0.1, 0, 0, 0])
+    # A method that takes none ignores what is held (kept for switching back).
+    model.set_method("natural")
+    assert model.result.conditions == {} and model.velocity(5) is not None
+    model.set_method("virtual")
+    assert set(model.result.conditions) == {"vf", "a0"}
+
+
+def test_rates_refused_with_nothing_changed(model):
+    model.set_method("hermite")
+    before = model.result
+    with pytest.raises(ValueError, match=r"`velocity` must be four numbers"):
+        model.set_velocity(1, [0.1, 0.2])
+    with pytest.raises(ValueError, match="`velocity` must hold finite numbers"):
+        model.set_velocity(1, [0.1, np.nan, 0, 0])
+    with pytest.raises(ValueError, match="out of range"):
+        model.set_velocity(9, [0.1, 0, 0, 0])
+    with pytest.raises(ValueError, match="`quantity` must be"):
+        model.takes("jerk", 1)
+    assert model.result is before and model.velocity(1) is None
+    # Near a singularity: refused by the Jacobian, naming the point.
+    m = TeachInModel(sl.PathPoints([0.0, 1.0], [[0.599999, 0.0, 0.1, 0.0], [0.4, 0.2, 0.1, 0.0]]),
+                     method="hermite")
+    with pytest.raises(ValueError, match="point 0: .*singular"):
+        m.set_velocity(0, [0.0, 0.1, 0.0, 0.0])
+    assert m.velocity(0) is None
+
+
+def test_fit_times_scales_the_imposed_rates_with_the_clock(model):
+    model.set_method("quintic")
+    model.set_time(5, 2.55)
+    model.set_velocity(2, [0.3, 0.4, 0.0, 1.0])
+    model.set_acceleration(2, [1.0, 0.0, 0.0, 0.0])
+    s = model.fit_times_to_limits()
+    assert s > 1
+    np.testing.assert_allclose(model.velocity(2), np.array([0.3, 0.4, 0.0, 1.0]) / s)
+    np.testing.assert_allclose(model.acceleration(2), np.array([1.0, 0, 0, 0]) / s**2)
+    assert not [v for v in model.result.violations if v.quantity != "position"]
+
+
+def test_points_with_rates_start_the_model_and_reset_restores_them():
+    p = sl.example_path()
+    vel = np.full((6, 4), np.nan)
+    vel[3] = [0.0, 0.2, 0.0, 0.0]
+    m = TeachInModel(sl.PathPoints(p.t, p.poses, vel), method="hermite")
+    np.testing.assert_array_equal(m.velocity(3), [0.0, 0.2, 0.0, 0.0])
+    m.set_velocity(3, None)
+    m.reset()
+    np.testing.assert_array_equal(m.velocity(3), [0.0, 0.2, 0.0, 0.0])
+    np.testing.assert_array_equal(m.points().velocities[3], [0.0, 0.2, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("method", ["hermite", "heuristic", "quintic", "parabolic_blends"])
+def test_every_new_method_runs_the_teach_in(model, method):
+    model.set_method(method)
+    r = model.result
+    assert r.trajectory.method == method and r.method == method
+    if methods_interpolate(method):
+        np.testing.assert_allclose(r.trajectory(r.t), r.q, atol=1e-10)
+    model.add_point(-0.2, 0.4)
+    assert model.result.trajectory.method == method
+
+
+def methods_interpolate(name):
+    return sl.methods.get(name).interpolates

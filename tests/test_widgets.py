@@ -66,6 +66,7 @@ def test_compare_css_classes(compare):
     expected |= {f"scara-compare-slider-{k}" for k in ("v0", "vf", "a0", "af")}
     expected |= {f"scara-readout-{m}-{k}" for m in ("natural", "virtual")
                  for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations")}
+    expected |= {"scara-compare-method", "scara-compare-method-0", "scara-compare-method-1"}
     assert expected <= names
 
 
@@ -154,6 +155,37 @@ def test_compare_update_draws_the_figure(compare, monkeypatch):
     assert len(drawn) == 2
 
 
+def test_compare_choose_the_two_methods(compare):
+    # Issue 13: e.g. virtual points against the Hermite cubics with computed velocities.
+    assert [d.value for d in compare.method_dropdowns] == ["natural", "virtual"]
+    assert set(sl.methods.names()) <= {v for _, v in compare.method_dropdowns[0].options}
+    compare.set_method(0, "heuristic")
+    r = compare.result
+    assert r.methods == ("heuristic", "virtual") and compare.plot.methods == r.methods
+    assert "comparing heuristic, virtual" in compare.status_text
+    names = classes(compare)
+    assert {"scara-readout-heuristic-vf", "scara-readout-virtual-vf"} <= names
+    assert not any(c.startswith("scara-readout-natural-") for c in names)
+    every_widget_has_a_class(compare)
+    # The readouts and curves are the new method's.
+    ro = r.readouts["heuristic"]
+    assert compare.readout_text("heuristic", "v0") == f"{ro.v_start:+.4f} rad/s"
+    assert np.allclose(compare.plot.curves["heuristic"][1].get_data()[1], r.curves["heuristic"][2])
+    assert "heuristic" in compare._ends_heading.value
+    # The end sliders reach the new method too (it takes v0, vf).
+    compare.set_end_conditions(vf=0.4)
+    assert compare.readout_text("heuristic", "vf") == "+0.4000 rad/s"
+    # The same method twice is refused, and the dropdown springs back.
+    compare.set_method(1, "heuristic")
+    assert compare.method_dropdowns[1].value == "virtual"
+    assert "two or more different" in compare.status_text
+    assert compare.result.methods == ("heuristic", "virtual")
+    for name in ("quintic", "parabolic_blends", "hermite"):
+        compare.set_method(1, name)
+        assert compare.result.methods == ("heuristic", name)
+        compare.figure.canvas.draw()                     # the rebuilt figure renders
+
+
 # ---------------------------------------------------------------------- teach-in
 def press(app, x, y, panel="xy", button=1):
     ax = app.workspace.ax_xy if panel == "xy" else app.workspace.ax_z
@@ -168,7 +200,8 @@ def test_teach_css_classes(teach):
                 "scara-teach-mode", "scara-teach-method", "scara-teach-elbow",
                 "scara-teach-selected", "scara-teach-x", "scara-teach-y", "scara-teach-time",
                 "scara-teach-z", "scara-teach-phi", "scara-teach-delete", "scara-teach-fit",
-                "scara-teach-reset"}
+                "scara-teach-reset", "scara-teach-impose-v", "scara-teach-impose-a"}
+    expected |= {f"scara-teach-{p}{k}" for p in "va" for k in ("x", "y", "z", "phi")}
     assert expected <= classes(teach)
 
 
@@ -289,6 +322,48 @@ def test_teach_point_widgets_edit_the_selected_point(teach):
     assert teach.x_text.value == 0.3
     teach.selected.value = 4
     assert teach.model.selected == 4 and teach.time_text.value == 2.4
+
+
+def test_teach_rate_fields_of_the_selected_point(teach):
+    m = teach.model
+    v, a = teach.rate_checks["velocity"], teach.rate_checks["acceleration"]
+    assert v.disabled and a.disabled                    # no point selected
+    teach.select(2)
+    assert v.disabled and a.disabled                    # virtual: interior points take none
+    teach.select(5)
+    assert not v.disabled and not v.value and not a.disabled
+    assert all(t.disabled for t in teach.rate_texts["velocity"].values())
+    teach.set_method("hermite")
+    teach.select(2)
+    assert not v.disabled and a.disabled
+    # Unticked: the fields show the velocity the method computed there.
+    shown = [t.value for t in teach.rate_texts["velocity"].values()]
+    np.testing.assert_allclose(shown, m.tool_rates(2)[0], atol=1e-4)
+    # Ticking imposes exactly that: nothing moves.
+    before = teach.result.trajectory(teach.result.samples[0])
+    v.value = True
+    assert m.velocity(2) is not None
+    assert np.allclose(teach.result.trajectory(teach.result.samples[0]), before, atol=1e-9)
+    assert not any(t.disabled for t in teach.rate_texts["velocity"].values())
+    # Typing a field changes the imposed velocity, as the model says.
+    teach.rate_texts["velocity"]["y"].value = 0.25
+    assert m.velocity(2)[1] == 0.25
+    np.testing.assert_allclose(m.tool_rates(2)[0][1], 0.25, atol=1e-12)
+    assert "point 2: velocity" in teach.status_text
+    # Unticking frees it again.
+    v.value = False
+    assert m.velocity(2) is None
+    # The quintic takes accelerations; a refused value puts the fields back.
+    teach.set_method("quintic")
+    teach.select(3)
+    assert not a.disabled
+    a.value = True
+    teach.rate_texts["acceleration"]["x"].value = 0.5
+    assert m.acceleration(3)[0] == 0.5
+    np.testing.assert_allclose(m.tool_rates(3)[1][0], 0.5, atol=1e-10)
+    assert teach.set_point_rate("velocity", [0.1, 0.2]) is False
+    assert "four numbers" in teach.status_text and m.velocity(3) is None
+    assert not teach.rate_checks["velocity"].value
 
 
 def test_teach_method_elbow_fit_reset(teach):

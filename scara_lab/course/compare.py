@@ -19,7 +19,10 @@ compared method of :mod:`scara_lab.methods` (by default
   and accelerations, section 2 of the paper)),
 
 each given the conditions it accepts (the end conditions ``v0``, ``vf``,
-``a0``, ``af`` and the virtual times), and their readouts: the chosen
+``a0``, ``af``, as such or as the first and last rows of a per-point
+condition: the Hermite cubics' and the quintics' velocities at the ends,
+their interior points left to the method; and the virtual times), and
+their readouts: the chosen
 joint's end velocities and accelerations, the peak ``|q̇|`` and ``|q̈|`` of
 every joint (exact, from the coefficients) and the limit violations found by
 :func:`scara_lab.check_limits`.
@@ -41,6 +44,8 @@ from .._validate import (as_finite_array, as_index, as_int, as_path_values, as_p
 from ..robot.path import example_path, joint_path
 from ..robot.scara import JOINT_NAMES, Scara, as_robot
 from ..trajectories import Trajectory, methods
+from ..trajectories.plan import END_CONDITIONS as _ENDS_BY_QUANTITY
+from ..trajectories.plan import honoured_points, point_conditions
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "DEFAULT_METHODS",
@@ -154,7 +159,9 @@ class ComparisonModel:
         The chosen joint (0 … 3: θ1, θ2, d3, θ4).
     v0, vf, a0, af : float or array_like, shape (4,)
         End conditions imposed on every compared method that takes them (the
-        virtual-point spline; rest-to-rest by default).
+        virtual-point spline; the heuristic Hermite cubics take ``v0``, ``vf``;
+        the Hermite cubics and the quintics take them as their first and last
+        point's velocity / acceleration); rest-to-rest by default.
     virtual_fractions : (float, float), optional
         Where the virtual points sit: ``t_a = t[0] + f_a (t[1] - t[0])`` and
         ``t_b = t[-2] + f_b (t[-1] - t[-2])``, each fraction in (0, 1).  Kept
@@ -240,7 +247,16 @@ class ComparisonModel:
         return self._methods
 
     def takes(self, condition: str) -> tuple[str, ...]:
-        """Which of the compared methods take ``condition`` (e.g. ``"v0"``, ``"t_virtual"``)."""
+        """Which of the compared methods take ``condition`` (e.g. ``"v0"``, ``"t_virtual"``).
+
+        An end condition counts for a method that takes it as such or as the
+        first / last row of a per-point condition (``qd``, ``qdd``).
+        """
+        for quantity, ends in _ENDS_BY_QUANTITY.items():
+            if condition in ends:
+                row = ends.index(condition) * -1               # 0 for v0/a0, -1 for vf/af
+                return tuple(m for m in self._methods
+                             if honoured_points(m, quantity, self.n_points)[row])
         return tuple(m for m in self._methods if methods.get(m).accepts(condition))
 
     @property
@@ -360,12 +376,20 @@ class ComparisonModel:
                  fractions: tuple[float, float]) -> ComparisonResult:
         j = self._joint
         tv = _virtual_times(t, fractions)
-        given = dict(self._ends, t_virtual=tv)
+        # The end conditions as the first and last rows of per-point rates (interior free):
+        # each method takes them in the form it has (v0/vf/a0/af, or qd/qdd rows).
+        rates = {}
+        for quantity, (start, end) in _ENDS_BY_QUANTITY.items():
+            rows = np.full(q.shape, np.nan)
+            rows[0], rows[-1] = self._ends[start], self._ends[end]
+            rates[quantity] = rows
         trajs: dict[str, Trajectory] = {}
         for name in self._methods:
             m = methods.get(name)
-            trajs[name] = m(t, q, robot=self.robot,
-                            **{k: v for k, v in given.items() if m.accepts(k)})
+            conditions = point_conditions(m, rates["velocity"], rates["acceleration"])
+            if m.accepts("t_virtual"):
+                conditions["t_virtual"] = tv
+            trajs[name] = m(t, q, robot=self.robot, **conditions)
         curves, readouts = {}, {}
         virtual_method = virtual_positions = None
         for name, traj in trajs.items():

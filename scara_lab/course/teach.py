@@ -7,7 +7,14 @@ an orientation; inverse kinematics turns them into joint positions, and the
 chosen interpolation ("natural" or "virtual points" in the paper; any method
 of :mod:`scara_lab.methods` here) gives the joint
 position, velocity and acceleration profiles and the end effector's path
-(Figure 3).  :class:`TeachInModel` is that pipeline as an editable state:
+(Figure 3).  Section 3 also lets the user give "velocidade e/ou aceleração
+em cada ponto do caminho, conforme a técnica de interpolação escolhida"
+(velocity and/or acceleration at each path point, depending on the technique
+chosen): the model holds a tool velocity and acceleration per point, free
+(computed by the method) unless imposed, and gives them to the method where
+it takes them (every point for the Hermite cubics and the quintics, the first
+and the last point for the methods with end conditions).
+:class:`TeachInModel` is that pipeline as an editable state:
 every edit builds the candidate path, runs :func:`scara_lab.joint_path` and
 the spline, and commits only when all of it succeeds, so that an unreachable
 point is refused with a clear :class:`~scara_lab.UnreachableError` and the
@@ -24,11 +31,12 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_choice, as_index, as_instance, as_scalar
+from .._validate import as_choice, as_finite_array, as_index, as_instance, as_scalar
 from .compare import check_samples
-from ..robot.path import PathPoints, example_path, joint_path
+from ..robot.path import PathPoints, example_path, joint_conditions, joint_path
 from ..robot.scara import Elbow, Scara, as_robot
 from ..trajectories import Trajectory, methods
+from ..trajectories.plan import honoured_points, point_conditions
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["TeachInModel", "TeachResult"]
@@ -63,6 +71,12 @@ class TeachResult:
     method, elbow : str
     revision : int
         Counts the recomputations (1 for the starting path).
+    velocities, accelerations : ndarray, shape (n, 4)
+        The tool velocity ``(ẋ, ẏ, ż, φ̇)`` and acceleration imposed at each
+        point, NaN rows where free (as held, whether the method takes them or not).
+    conditions : dict
+        What the method was given from them (e.g. ``{"qd": …}`` in joint space,
+        or ``{"v0": …}``); empty when nothing imposed is taken.
     """
 
     t: np.ndarray
@@ -77,6 +91,9 @@ class TeachResult:
     method: str
     elbow: str
     revision: int
+    velocities: np.ndarray | None = None
+    accelerations: np.ndarray | None = None
+    conditions: dict | None = None
 
     @property
     def n_points(self) -> int:
@@ -100,7 +117,8 @@ class TeachInModel:
     Parameters
     ----------
     points : PathPoints, optional
-        The starting points (default: :func:`scara_lab.example_path`).
+        The starting points (default: :func:`scara_lab.example_path`), with
+        their imposed tool velocities / accelerations, if any.
     robot : Scara, optional
         Default ``Scara()``.
     elbow : {"right", "left"}
@@ -142,8 +160,13 @@ class TeachInModel:
         self.samples = check_samples(samples)
         self._revision = 0
         self._selected: int | None = None
+        free = np.full(points.poses.shape, np.nan)
+        self._initial_rates = tuple(free.copy() if v is None else v.copy()
+                                    for v in (points.velocities, points.accelerations))
         self._t, self._poses = self._initial[0].copy(), self._initial[1].copy()
-        self._result = self._compute(self._t, self._poses, self._method, self._elbow)
+        self._vel, self._acc = (v.copy() for v in self._initial_rates)
+        self._result = self._compute(self._t, self._poses, self._method, self._elbow,
+                                     self._vel, self._acc)
 
     # ------------------------------------------------------------------ state
     @property
@@ -182,8 +205,40 @@ class TeachInModel:
         return self._result
 
     def points(self) -> PathPoints:
-        """The current points as :class:`~scara_lab.PathPoints`."""
-        return PathPoints(self._t.copy(), self._poses.copy())
+        """The current points as :class:`~scara_lab.PathPoints` (with the imposed rates)."""
+        return PathPoints(self._t.copy(), self._poses.copy(), self._vel.copy(), self._acc.copy())
+
+    def takes(self, quantity: str, i: int | None = None) -> Any:
+        """Whether the method takes a ``"velocity"`` / ``"acceleration"`` at point ``i``.
+
+        Without ``i``: a boolean mask over the points.
+        """
+        quantity = str(as_choice("quantity", quantity, ("velocity", "acceleration")))
+        mask = honoured_points(self._method, quantity, self.n_points)
+        return mask if i is None else bool(mask[self._check_index(i)])
+
+    def velocity(self, i: int) -> np.ndarray | None:
+        """The tool velocity ``(ẋ, ẏ, ż, φ̇)`` imposed at point ``i`` (m/s, rad/s), or None (free)."""
+        v = self._vel[self._check_index(i)]
+        return None if np.isnan(v).all() else v.copy()
+
+    def acceleration(self, i: int) -> np.ndarray | None:
+        """The tool acceleration imposed at point ``i`` (m/s², rad/s²), or None (free)."""
+        a = self._acc[self._check_index(i)]
+        return None if np.isnan(a).all() else a.copy()
+
+    def tool_rates(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The trajectory's tool velocity and acceleration at point ``i`` (imposed or computed).
+
+        ``ẋ = J q̇`` and ``ẍ = J q̈ + J̇ q̇`` at the point's time (from the
+        segment that starts there; the last point from the last segment).
+        """
+        i = self._check_index(i)
+        r = self._result
+        q = r.trajectory(r.t[i])
+        qd, qdd = r.trajectory(r.t[i], 1), r.trajectory(r.t[i], 2)
+        J = self.robot.jacobian(q)
+        return J @ qd, J @ qdd + self.robot.jacobian_rate(q, qd) @ qd
 
     # ------------------------------------------------------------------ edits
     def select(self, i: int | None) -> None:
@@ -226,7 +281,9 @@ class TeachInModel:
         ref = self._poses[max(k - 1, 0)]
         pose = np.array([x, y, ref[2] if z is None else _scalar("z", z),
                          ref[3] if phi is None else _scalar("phi", phi)])
-        self._commit(np.insert(self._t, k, t_new), np.insert(self._poses, k, pose, axis=0))
+        self._commit(np.insert(self._t, k, t_new), np.insert(self._poses, k, pose, axis=0),
+                     vel=np.insert(self._vel, k, np.nan, axis=0),
+                     acc=np.insert(self._acc, k, np.nan, axis=0))
         self._selected = k
         return k
 
@@ -300,12 +357,52 @@ class TeachInModel:
         i = self._check_index(i)
         if self.n_points <= 2:
             raise ValueError("cannot delete: a trajectory needs at least 2 points")
-        self._commit(np.delete(self._t, i), np.delete(self._poses, i, axis=0))
+        self._commit(np.delete(self._t, i), np.delete(self._poses, i, axis=0),
+                     vel=np.delete(self._vel, i, axis=0), acc=np.delete(self._acc, i, axis=0))
         if self._selected is not None:
             if self._selected == i:
                 self._selected = min(i, self.n_points - 1)
             elif self._selected > i:
                 self._selected -= 1
+
+    def set_velocity(self, i: int, velocity: Any) -> None:
+        """Impose the tool velocity ``(ẋ, ẏ, ż, φ̇)`` at point ``i`` (m/s, rad/s); None frees it.
+
+        Raises
+        ------
+        ValueError
+            The method takes no velocity at this point (naming the methods
+            that do), four numbers are not given, or the point is (near) a
+            singular configuration; nothing changes.
+        """
+        self._set_rate("velocity", i, velocity)
+
+    def set_acceleration(self, i: int, acceleration: Any) -> None:
+        """Impose the tool acceleration at point ``i`` (m/s², rad/s²); None frees it.
+
+        Converted with the joint velocity the trajectory has there (imposed,
+        or computed): ``q̈ = J⁻¹ (ẍ − J̇ q̇)``.
+        """
+        self._set_rate("acceleration", i, acceleration)
+
+    def _set_rate(self, quantity: str, i: int, value: Any) -> None:
+        i = self._check_index(i)
+        name = "velocity" if quantity == "velocity" else "acceleration"
+        rates = (self._vel if quantity == "velocity" else self._acc).copy()
+        if value is None:
+            rates[i] = np.nan
+        else:
+            v = as_finite_array(name, value, ndim=1)
+            if v.shape != (4,):
+                raise ValueError(f"`{name}` must be four numbers (x, y, z, φ), got shape "
+                                 f"{v.shape}")
+            if not self.takes(quantity, i):
+                raise ValueError(_not_taken(self._method, quantity, i, self.n_points))
+            rates[i] = v
+        if quantity == "velocity":
+            self._commit(self._t, self._poses, vel=rates)
+        else:
+            self._commit(self._t, self._poses, acc=rates)
 
     def set_method(self, method: str) -> None:
         """Choose a registered method (refused, with nothing changed, if it fails on this path)."""
@@ -334,12 +431,15 @@ class TeachInModel:
             # A hair more than s, so that rounding cannot leave a peak a few ulps over.
             s *= 1.0 + 1e-12
             t0 = self._t[0]
-            self._commit(t0 + s * (self._t - t0), self._poses)
+            # Imposed rates slow down with the clock, so the path keeps its shape.
+            self._commit(t0 + s * (self._t - t0), self._poses, vel=self._vel / s,
+                         acc=self._acc / (s * s))
         return s
 
     def reset(self) -> None:
         """Back to the starting points (method and elbow kept)."""
-        self._commit(self._initial[0].copy(), self._initial[1].copy())
+        self._commit(self._initial[0].copy(), self._initial[1].copy(),
+                     vel=self._initial_rates[0].copy(), acc=self._initial_rates[1].copy())
         self._selected = None
 
     # ------------------------------------------------------------------ hit tests
@@ -380,20 +480,31 @@ class TeachInModel:
         raise ValueError(f"time of point {i} must stay in order, {where}; got {t:g} s")
 
     def _commit(self, t: np.ndarray, poses: np.ndarray, method: str | None = None,
-                elbow: str | None = None) -> None:
+                elbow: str | None = None, vel: np.ndarray | None = None,
+                acc: np.ndarray | None = None) -> None:
         method = self._method if method is None else method
         elbow = self._elbow if elbow is None else elbow
-        result = self._compute(t, poses, method, elbow)   # raises before anything changes
+        vel = self._vel if vel is None else vel
+        acc = self._acc if acc is None else acc
+        result = self._compute(t, poses, method, elbow, vel, acc)   # raises before any change
         self._t, self._poses = result.t, result.poses
+        self._vel, self._acc = vel.copy(), acc.copy()
         self._method, self._elbow = method, elbow
         self._result = result
 
-    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str) -> TeachResult:
+    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str,
+                 vel: np.ndarray, acc: np.ndarray) -> TeachResult:
         # Section 3: Cartesian points -> inverse kinematics -> joint path ...
         q = joint_path(t, poses, self.robot, elbow)
-        pts = PathPoints(t, poses)
-        # ... -> the chosen interpolation (section 2), with its default conditions.
-        traj = methods.get(method)(pts.t, q, robot=self.robot)
+        # ... the imposed tool rates the method takes, in joint space (J⁻¹) ...
+        n = t.size
+        used = [np.where(honoured_points(method, k, n)[:, None], v, np.nan)
+                for k, v in (("velocity", vel), ("acceleration", acc))]
+        pts = PathPoints(t, poses, *used)
+        qd, qdd = joint_conditions(pts, q, self.robot)
+        conditions = point_conditions(method, qd, qdd)
+        # ... -> the chosen interpolation (section 2 and its alternatives).
+        traj = methods.get(method)(pts.t, q, robot=self.robot, **conditions)
         grid = np.linspace(traj.x[0], traj.x[-1], self.samples)
         qs, qds, qdds = traj(grid), traj(grid, 1), traj(grid, 2)
         peaks = peak_values(traj)
@@ -411,7 +522,22 @@ class TeachInModel:
             method=method,
             elbow=elbow,
             revision=self._revision,
+            velocities=vel.copy(),
+            accelerations=acc.copy(),
+            conditions=conditions,
         )
+
+
+def _not_taken(method: str, quantity: str, i: int, n: int) -> str:
+    """Why ``method`` cannot be given a ``quantity`` at point ``i``, and which methods can."""
+    m = methods.get(method)
+    mask = honoured_points(m, quantity, n)
+    where = "at the first and the last point only" if mask.any() else "at no point"
+    takers = [o.name for o in methods.all_methods() if honoured_points(o, quantity, max(n, 3))[1]]
+    article = "an" if quantity[0] in "aeiou" else "a"
+    return (f"point {i}: the {m.name!r} method ({m.label}) takes {article} {quantity} {where}; "
+            f"choose "
+            f"{' or '.join(map(repr, takers)) or 'another method'} to impose one here")
 
 
 def _scalar(name: str, value: Any) -> float:

@@ -1,4 +1,4 @@
-"""The course's interactive apps: the natural-vs-virtual comparison and the teach-in.
+"""The course's interactive apps: the comparison of two methods and the teach-in.
 
 Thin views over the pure-logic models :class:`scara_lab.course.compare.ComparisonModel`
 and :class:`scara_lab.course.teach.TeachInModel`: widgets call the model, the model
@@ -22,15 +22,21 @@ Every widget carries a class that starts with ``scara-``.
 ``scara-compare-app``               the root box
 ``scara-compare-figure``            the ipympl canvas (Output under Agg)
 ``scara-compare-joint``             Dropdown: the joint (0 θ1, 1 θ2, 2 d3, 3 θ4)
+``scara-compare-method-{k}``        Dropdown: the method of column k (0-based), any
+                                    registered one; a change rebuilds the figure's
+                                    columns and the readouts
+``scara-compare-method``            on every method dropdown
 ``scara-compare-slider-t{i}``       FloatSlider: time of point i (0-based)
 ``scara-compare-slider-q{i}``       FloatSlider: the joint's position at point i
 ``scara-compare-slider-fa``, ``-fb``  FloatSlider: virtual points' placement
                                     (fraction of the first / last interval)
 ``scara-compare-slider-v0``, ``-vf``, ``-a0``, ``-af``
                                     FloatSlider: imposed end velocities and
-                                    accelerations (virtual-point spline)
+                                    accelerations (every compared method that
+                                    takes them: the virtual-point spline, the
+                                    Hermite cubics, the quintics…)
 ``scara-compare-slider``            on every slider above
-``scara-readout-{m}-{key}``         HTML readouts, ``m`` a compared method (natural, virtual);
+``scara-readout-{m}-{key}``         HTML readouts, ``m`` a compared method (natural, virtual, …);
                                     ``key`` in v0, vf, a0, af (the joint's end
                                     velocities / accelerations), peak-v, peak-a
                                     (this joint's peak |q̇|, |q̈|), violations
@@ -60,6 +66,18 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
 ``scara-teach-selected``            Dropdown: the selected point
 ``scara-teach-x``, ``-y``, ``-time``  FloatText of the selected point
 ``scara-teach-z``, ``-phi``         FloatSlider of the selected point
+``scara-teach-impose-v``            Checkbox: impose the selected point's tool
+                                    velocity (enabled where the method takes one:
+                                    every point for hermite and quintic, the end
+                                    points for virtual and heuristic); ticking it
+                                    imposes the velocity the trajectory has there
+``scara-teach-vx``, ``-vy``, ``-vz``, ``-vphi``
+                                    FloatText: that velocity (m/s, rad/s); while
+                                    unticked, the computed one, read-only
+``scara-teach-impose-a``            Checkbox: impose the tool acceleration
+                                    (quintic; the end points for virtual)
+``scara-teach-ax``, ``-ay``, ``-az``, ``-aphi``
+                                    FloatText: that acceleration (m/s², rad/s²)
 ``scara-teach-delete``              Button "delete selected"
 ``scara-teach-fit``                 Button "fit times to limits"
 ``scara-teach-reset``               Button "reset"
@@ -75,7 +93,8 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
 
 Boxes: ``scara-teach-top``, ``scara-teach-main`` (figure, summary and status),
 ``scara-teach-summary``, ``scara-teach-controls``, ``scara-teach-buttons``,
-``scara-teach-point``, ``scara-teach-readouts``; ipympl's toolbars (hidden) carry
+``scara-teach-point``, ``scara-teach-rates`` (a tick box and its fields),
+``scara-teach-rate-fields``, ``scara-teach-readouts``; ipympl's toolbars (hidden) carry
 ``scara-compare-figure-toolbar`` / ``scara-teach-figure-toolbar`` /
 ``scara-teach-profiles-toolbar``.
 
@@ -218,7 +237,8 @@ class _App:
 
 # ---------------------------------------------------------------------- comparison
 class ComparisonApp(_App):
-    """Sliders over the natural and the virtual-point spline of one joint (notebook 05).
+    """Sliders over two (or more) methods of one joint, by default the natural and the
+    virtual-point spline (notebooks 05 and 09).
 
     Parameters
     ----------
@@ -228,6 +248,9 @@ class ComparisonApp(_App):
         Used when no model is given.
     joint : int
         The joint shown first, when no model is given.
+    methods : sequence of str, optional
+        The compared methods, when no model is given (default: natural and
+        virtual); the dropdowns above the sliders change them.
 
     Attributes
     ----------
@@ -242,6 +265,8 @@ class ComparisonApp(_App):
         ``"fa"``, ``"fb"``.
     end_sliders : dict
         ``"v0"``, ``"vf"``, ``"a0"``, ``"af"``.
+    method_dropdowns : list of Dropdown
+        One per column: which registered method it shows.
     readouts : dict of (method, key) to HTML
     joint_dropdown : Dropdown
     status, revision : HTML
@@ -318,25 +343,22 @@ class ComparisonApp(_App):
             s.observe(partial(self._on_end, key), names="value")
         self.joint_dropdown.observe(self._on_joint, names="value")
 
+        self.method_dropdowns = [
+            _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
+                            value=name, description=f"column {k + 1}",
+                            layout=w.Layout(width="19em"),
+                            style={"description_width": "4.5em"}),
+                 "scara-compare-method", f"scara-compare-method-{k}")
+            for k, name in enumerate(names)
+        ]
+        for k, d in enumerate(self.method_dropdowns):
+            d.observe(partial(self._on_method, k), names="value")
         self.readouts: dict[tuple[str, str], w.HTML] = {}
-        rows = [("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
-                ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
-                ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
-                ("violations", "limits exceeded (all joints)")]
-        cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
-        for name in names:
-            m = registry.get(name)
-            cells.append(_css(w.HTML(f'<b style="color:{to_hex(m.color)}">'
-                                     f'{html.escape(m.label)}</b>'), "scara-readout-label"))
-        for key, label in rows:
-            cells.append(_css(w.HTML(label), "scara-readout-label"))
-            for name in names:
-                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{name}-{key}")
-                self.readouts[(name, key)] = h
-                cells.append(h)
-        grid = _css(w.GridBox(cells, layout=w.Layout(
+        grid = _css(w.GridBox([], layout=w.Layout(
             grid_template_columns="15em" + " 14em" * len(names), grid_gap="0 0.5em")),
             "scara-compare-readouts")
+        self._readout_grid = grid
+        self._build_readouts(names)
         self.revision = _css(w.HTML(""), "scara-compare-revision")
         self.status = _css(w.HTML(""), "scara-compare-status")
 
@@ -344,17 +366,17 @@ class ComparisonApp(_App):
             head = _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
             return _css(w.VBox([head] + items), "scara-compare-group")
 
-        # Figure, then the readouts (what a slider changes), then three columns of sliders
+        # Figure, then the readouts (what a slider changes), then four columns of controls
         # (they wrap below each other in a narrow notebook).
+        self._ends_heading = _css(w.HTML(""), "scara-compare-heading")
         sliders = _css(w.HBox([
+            group("compared methods", self.method_dropdowns),
             group("times of the points [s]", self.time_sliders),
             group("positions of the points", [self.joint_dropdown] + self.position_sliders),
             group("virtual points (fraction of interval)", list(self.fraction_sliders.values())
-                  + [_css(w.HTML(f"<b>imposed end conditions "
-                                 f"({', '.join(self.model.takes('v0')) or 'no method takes them'})"
-                                 f"</b>"), "scara-compare-heading")]
-                  + list(self.end_sliders.values())),
+                  + [self._ends_heading] + list(self.end_sliders.values())),
         ], layout=w.Layout(flex_flow="row wrap")), "scara-compare-controls")
+        self._set_ends_heading()
         self.widget = _css(w.VBox([
             self.figure_view,
             _css(w.VBox([grid, _css(w.HBox([self.revision, self.status],
@@ -390,6 +412,38 @@ class ComparisonApp(_App):
     def set_joint(self, joint: int) -> None:
         """Choose the joint (the dropdown)."""
         self.joint_dropdown.value = int(joint)
+
+    def set_method(self, column: int, method: str) -> None:
+        """Compare ``method`` in ``column`` (0-based), as the column's dropdown does."""
+        self.method_dropdowns[column].value = method
+
+    def _build_readouts(self, names: tuple[str, ...]) -> None:
+        """The readout grid's cells for the compared methods (rebuilt when they change)."""
+        rows = [("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
+                ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
+                ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
+                ("violations", "limits exceeded (all joints)")]
+        cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
+        for name in names:
+            m = registry.get(name)
+            cells.append(_css(w.HTML(f'<b style="color:{to_hex(m.color)}">'
+                                     f'{html.escape(m.label)}</b>'), "scara-readout-label"))
+        old = list(self._readout_grid.children)
+        self.readouts = {}
+        for key, label in rows:
+            cells.append(_css(w.HTML(label), "scara-readout-label"))
+            for name in names:
+                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{name}-{key}")
+                self.readouts[(name, key)] = h
+                cells.append(h)
+        self._readout_grid.children = cells
+        for cell in old:
+            cell.close()
+
+    def _set_ends_heading(self) -> None:
+        takers = self.model.takes("v0")
+        _set_html(self._ends_heading, f"<b>imposed end conditions "
+                                      f"({', '.join(takers) or 'no method takes them'})</b>")
 
     @property
     def result(self) -> ComparisonResult:
@@ -438,6 +492,30 @@ class ComparisonApp(_App):
         self._edit(lambda: self.model.set_end_conditions(**kw),
                    lambda: setattr(self.end_sliders[key], "value",
                                    self.model.end_conditions()[key]))
+
+    def _on_method(self, column: int, change: dict) -> None:
+        if self._syncing:
+            return
+        names = list(self.model.methods)
+        names[column] = change["new"]
+        try:
+            result = self.model.set_methods(names)
+        except ValueError as exc:
+            self._set_status(f"refused: {exc}", error=True)
+            self._syncing = True
+            try:
+                self.method_dropdowns[column].value = self.model.methods[column]
+            finally:
+                self._syncing = False
+            return
+        # New columns: the plot and the readouts are rebuilt (only here; edits update artists).
+        self.figure.clear()
+        self.plot = ComparisonPlot(_comparison_axes(self.figure, len(result.methods)),
+                                   self.robot, result.methods)
+        self._build_readouts(result.methods)
+        self._set_ends_heading()
+        self._set_status(f"comparing {', '.join(result.methods)}")
+        self._refresh(result)
 
     def _on_joint(self, change: dict) -> None:
         if self._syncing:
@@ -556,7 +634,7 @@ class TeachInApp(_App):
                                          style={"button_width": "7.5em"}), "scara-teach-mode")
         self.method = _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
                                       value=self.model.method, description="method",
-                                      layout=w.Layout(width="17em")), "scara-teach-method")
+                                      layout=w.Layout(width="21em")), "scara-teach-method")
         self.elbow = _css(w.ToggleButtons(options=["right", "left"], value=self.model.elbow,
                                           description="elbow", style={"button_width": "7.5em"}),
                           "scara-teach-elbow")
@@ -574,6 +652,30 @@ class TeachInApp(_App):
         self.phi_slider = _css(w.FloatSlider(min=-2 * np.pi, max=2 * np.pi, step=0.01,
                                              description="φ [rad]", continuous_update=False,
                                              readout_format=".2f"), "scara-teach-phi")
+        # Section 3: velocity and/or acceleration at the selected point, for the methods that
+        # take them there; unticked, the fields show what the method computed (read-only).
+        small = partial(w.FloatText, layout=w.Layout(width="8.5em"),
+                        style={"description_width": "2.6em"}, step=0.01)
+        self.rate_checks: dict[str, w.Checkbox] = {}
+        self.rate_texts: dict[str, dict[str, w.FloatText]] = {}
+        self._rate_boxes = []
+        for quantity, prefix, unit in (("velocity", "v", "/s"), ("acceleration", "a", "/s²")):
+            check = _css(w.Checkbox(value=False, description=f"impose {quantity}",
+                                    indent=False, layout=w.Layout(width="14em")),
+                         f"scara-teach-impose-{prefix}")
+            texts = {}
+            for axis, base in (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad")):
+                label = f"{prefix}{'φ' if axis == 'phi' else axis}"
+                texts[axis] = _css(small(description=label, tooltip=f"{base}{unit}"),
+                                   f"scara-teach-{prefix}{axis}")
+            check.observe(partial(self._on_rate_check, quantity), names="value")
+            for text in texts.values():
+                text.observe(partial(self._on_rate_text, quantity), names="value")
+            self.rate_checks[quantity], self.rate_texts[quantity] = check, texts
+            self._rate_boxes.append(_css(w.VBox([check, _css(w.GridBox(
+                list(texts.values()), layout=w.Layout(grid_template_columns="8.5em 8.5em",
+                                                      grid_gap="0 0.4em")),
+                "scara-teach-rate-fields")]), "scara-teach-rates"))
         self.delete_button = _css(w.Button(description="delete selected", icon="trash"),
                                   "scara-teach-delete")
         self.fit_button = _css(w.Button(description="fit times to limits",
@@ -598,7 +700,8 @@ class TeachInApp(_App):
         self.reset_button.on_click(lambda _: self.reset())
 
         point_box = _css(w.VBox([self.selected, self.x_text, self.y_text, self.time_text,
-                                 self.z_slider, self.phi_slider, self.delete_button]),
+                                 self.z_slider, self.phi_slider, *self._rate_boxes,
+                                 self.delete_button]),
                          "scara-teach-point")
         summary = _css(w.HBox([self.npoints, self.duration, self.revision],
                               layout=w.Layout(grid_gap="0 2em")), "scara-teach-summary")
@@ -877,6 +980,54 @@ class TeachInApp(_App):
         if not self._apply(action, message):
             self._sync_point_widgets()      # put the refused value back
 
+    def set_point_rate(self, quantity: str, values: Any) -> bool:
+        """Impose (four numbers) or free (None) the selected point's velocity / acceleration.
+
+        As ticking the box and typing the four fields; False when refused.
+        """
+        i = self.model.selected
+        if i is None:
+            self._set_status("no point selected: click one first", error=True)
+            return False
+        setter = self.model.set_velocity if quantity == "velocity" else self.model.set_acceleration
+        shown = "free" if values is None else ", ".join(f"{float(v):.3f}" for v in values)
+        ok = self._apply(lambda: setter(i, values), f"point {i}: {quantity} {shown}")
+        if not ok:
+            self._sync_point_widgets()
+        return ok
+
+    def _on_rate_check(self, quantity: str, change: dict) -> None:
+        if self._syncing or self.model.selected is None:
+            return
+        i = self.model.selected
+        # Ticking imposes what the trajectory already does there, so nothing jumps.
+        current = self.model.tool_rates(i)[0 if quantity == "velocity" else 1]
+        self.set_point_rate(quantity, current if change["new"] else None)
+
+    def _on_rate_text(self, quantity: str, change: dict) -> None:
+        if self._syncing or self.model.selected is None:
+            return
+        values = [float(t.value) for t in self.rate_texts[quantity].values()]
+        self.set_point_rate(quantity, values)
+
+    def _sync_rate_widgets(self, i: int | None) -> None:
+        """Tick boxes and fields of the selected point (called while syncing)."""
+        m = self.model
+        for quantity, check in self.rate_checks.items():
+            takes = i is not None and m.takes(quantity, i)
+            imposed = None if i is None else (m.velocity(i) if quantity == "velocity"
+                                              else m.acceleration(i))
+            check.disabled = not takes
+            check.value = takes and imposed is not None
+            shown = (imposed if imposed is not None
+                     else m.tool_rates(i)[0 if quantity == "velocity" else 1]
+                     if i is not None else np.zeros(4))
+            for text, v in zip(self.rate_texts[quantity].values(), shown):
+                text.disabled = not check.value
+                text.value = round(float(v), 4)
+            check.tooltip = ("" if takes else
+                             f"the {m.method} method takes no {quantity} at this point")
+
     def _sync_point_widgets(self) -> None:
         m = self.model
         i = m.selected
@@ -896,6 +1047,7 @@ class TeachInApp(_App):
                 self.time_text.value = round(float(m.t[i]), 4)
                 self.z_slider.value = float(z)
                 self.phi_slider.value = float(phi)
+            self._sync_rate_widgets(i)
         finally:
             self._syncing = False
 
