@@ -75,7 +75,8 @@ def _positive_float(text: str) -> float:
 
 def _methods_help() -> str:
     """One line per registered method, for ``plan --help``."""
-    return "\n".join(f"  {m.name:<12} {m.summary or m.label}" for m in methods.all_methods())
+    width = max(len(m.name) for m in methods.all_methods()) + 1
+    return "\n".join(f"  {m.name:<{width}} {m.summary or m.label}" for m in methods.all_methods())
 
 
 def _build_parser() -> argparse.ArgumentParser:

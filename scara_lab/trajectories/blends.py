@@ -348,5 +348,5 @@ methods.register(methods.Method(
     uses_robot=True,
     interpolates=False,
     summary="straight lines between the points joined by blends of constant acceleration "
-            "(Craig); starts and ends at rest, passes near the via points, not through (C1)",
+            "(Craig); starts and ends at rest, passes near the via points, not through (C¹)",
 ))

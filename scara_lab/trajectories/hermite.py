@@ -254,7 +254,7 @@ methods.register(methods.Method(
                           "joint velocity at every path point (NaN: computed by the heuristic "
                           "rule, rest at the two ends)"),
     ),
-    summary="one cubic per segment with position and velocity imposed at every point (C1; "
+    summary="one cubic per segment with position and velocity imposed at every point (C¹; "
             "free velocities by the heuristic rule)",
 ))
 
@@ -268,5 +268,5 @@ methods.register(methods.Method(
         methods.Condition("vf", "end", 0.0, "velocity", "end velocity"),
     ),
     summary="Hermite cubics through velocities computed from the positions: mean of the "
-            "neighbouring slopes, 0 where the path turns back (C1)",
+            "neighbouring slopes, 0 where the path turns back (C¹)",
 ))

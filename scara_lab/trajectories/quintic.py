@@ -199,5 +199,5 @@ methods.register(methods.Method(
                           "the velocities, 0 at the ends)"),
     ),
     summary="one quintic per segment with position, velocity and acceleration imposed at every "
-            "point (C2, the jerk jumps)",
+            "point (C², the jerk jumps)",
 ))
