@@ -214,7 +214,9 @@ def test_plan_virtual_takes_end_accelerations_from_the_end_rows(tmp_path, capsys
     ("hermite", "a", {1: (0.1, 0, 0, 0)},
      r"line 3: the hermite method takes no acceleration conditions \(ax,ay,az,aphi\); use "
      r"--method virtual or quintic"),
-    ("virtual", "a", {3: (0.1, 0, 0, 0)}, r"line 5: an acceleration|line 5: a acceleration"),
+    ("virtual", "a", {3: (0.1, 0, 0, 0)},
+     r"line 5: an acceleration on an interior point, which the virtual method cannot honour .*"
+     r"use --method quintic"),
 ])
 def test_plan_refuses_a_column_the_method_cannot_honour(tmp_path, capsys, method, header, rows,
                                                         match):
