@@ -7,7 +7,9 @@ what would be valid.  No function re-checks by hand.
 
 from __future__ import annotations
 
-from typing import Any
+import os
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -18,6 +20,12 @@ __all__ = [
     "as_path_values",
     "as_per_joint",
     "first_bad_index",
+    "as_integer",
+    "as_vector",
+    "as_choice",
+    "as_instance",
+    "as_text",
+    "as_path",
 ]
 
 
@@ -66,8 +74,8 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "") -> float:
-    """One finite real number (a Python ``float``), optionally > 0 or ≥ 0.
+              unit: str = "", low: float | None = None, high: float | None = None) -> float:
+    """One finite real number (a Python ``float``), optionally > 0, ≥ 0 or within bounds.
 
     Parameters
     ----------
@@ -79,6 +87,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Require ``value > 0`` or ``value >= 0``.
     unit : str
         Appended to the value in messages (``"s"``, ``"rad/s"``).
+    low, high : float, optional
+        Inclusive bounds; the message names the valid range.
 
     Raises
     ------
@@ -101,7 +111,17 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         raise ValueError(f"`{name}` must be positive, got {v:g}{suffix}")
     if nonnegative and not v >= 0:
         raise ValueError(f"`{name}` must not be negative, got {v:g}{suffix}")
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise ValueError(f"`{name}` must be {_range(low, high, suffix)}, got {v:g}{suffix}")
     return v
+
+
+def _range(low: float | None, high: float | None, suffix: str = "") -> str:
+    if low is None:
+        return f"at most {high:g}{suffix}"
+    if high is None:
+        return f"at least {low:g}{suffix}"
+    return f"in [{low:g}, {high:g}]{suffix}"
 
 
 def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
@@ -142,3 +162,110 @@ def as_per_joint(name: str, value: Any, joints: tuple[int, ...]) -> np.ndarray:
             f"`{name}` must be a scalar or have one value per joint (shape {joints}), "
             f"got shape {v.shape}"
         ) from None
+
+
+def as_integer(name: str, value: Any, *, low: int | None = None, high: int | None = None,
+               what: str | None = None) -> int:
+    """One whole number (a Python ``int``) within ``low..high`` (inclusive, either optional).
+
+    A bool, a float (even ``2.0``) or a string is refused: as a count, an index
+    or a port they are almost always slips.  numpy integers are accepted.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : int
+        What the user passed.
+    low, high : int, optional
+        Inclusive bounds.
+    what : str, optional
+        What a valid value is, for the message (default from the bounds:
+        "a positive integer", "an integer in 1..65535"…).
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not an integer within the bounds.
+    """
+    if what is None:
+        if high is not None:
+            what = f"an integer of at most {high}" if low is None else \
+                f"an integer in {low}..{high}"
+        else:
+            what = {None: "an integer", 0: "a non-negative integer",
+                    1: "a positive integer"}.get(low, f"an integer of at least {low}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
+            or (low is not None and value < low) or (high is not None and value > high):
+        raise ValueError(f"`{name}` must be {what}, got {value!r:.80}")
+    return int(value)
+
+
+def as_vector(name: str, value: Any, labels: Sequence[str], *, item: str = "value",
+              per: str = "joint", positive: bool = False, nonnegative: bool = False
+              ) -> tuple[float, ...]:
+    """Exactly one finite number per label (``len(labels)`` of them), as a tuple of floats.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : array_like, 1-D
+        What the user passed.
+    labels : sequence of str
+        What each entry is (``("theta1", "theta2", "d3", "theta4")``); the
+        message of a bad entry names its index and its label.
+    item, per : str
+        Words of the shape message: "`kp` must have one gain per joint (4)".
+    positive, nonnegative : bool
+        Require every entry > 0 or ≥ 0.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not 1-D with ``len(labels)`` finite numbers, or an entry
+        is out of the range asked.
+    """
+    v = as_finite_array(name, value, ndim=1)
+    if v.shape != (len(labels),):
+        raise ValueError(f"`{name}` must have one {item} per {per} ({len(labels)}), "
+                         f"got shape {v.shape}")
+    for flag, bad, rule in ((positive, v <= 0, "must be positive"),
+                            (nonnegative, v < 0, "must not be negative")):
+        if flag and bad.any():
+            j = first_bad_index(bad)
+            raise ValueError(f"`{name}` {rule}, but `{name}[{j}]` ({labels[j]}) is {v[j]:g}")
+    return tuple(float(x) for x in v)
+
+
+def as_choice(name: str, value: Any, choices: Sequence[Any]) -> Any:
+    """``value`` if it is one of ``choices``; else a ValueError listing them."""
+    # Same type first: an array or a number compared with a string would not say no cleanly.
+    if not any(type(value) is type(c) and value == c for c in choices):
+        listed = ", ".join(repr(c) for c in choices[:-1]) + f" or {choices[-1]!r}" \
+            if len(choices) > 1 else repr(choices[0])
+        raise ValueError(f"`{name}` must be {listed}, got {value!r:.80}")
+    return value
+
+
+def as_instance(name: str, value: Any, cls: type, label: str | None = None) -> Any:
+    """``value`` if it is an instance of ``cls``; else a ValueError naming the type got."""
+    if not isinstance(value, cls):
+        raise ValueError(f"`{name}` must be a {label or cls.__name__}, "
+                         f"got {type(value).__name__}")
+    return value
+
+
+def as_text(name: str, value: Any, hint: str = "") -> str:
+    """A non-empty ``str`` (``hint`` says what one looks like, in the message)."""
+    if not isinstance(value, str) or not value:
+        extra = f" ({hint})" if hint else ""
+        raise ValueError(f"`{name}` must be a non-empty string{extra}, got {value!r:.80}")
+    return value
+
+
+def as_path(name: str, value: Any) -> Path:
+    """A :class:`~pathlib.Path` from a ``str`` or ``os.PathLike`` (not empty)."""
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise ValueError(f"`{name}` must be a path (str or os.PathLike), got {value!r:.80}")
+    return Path(value)

@@ -10,13 +10,14 @@ import math
 
 import numpy as np
 import pytest
-from scipy.interpolate import PPoly
+from scipy.interpolate import BPoly, PPoly
 
 from scara_lab import (Scara, example_path, joint_path, natural_spline, time_scaled,
                        virtual_point_spline)
 from scara_lab.robot_side.controller import (CONTROL_PERIOD, DEFAULT_FOLLOWING_ERROR, TRACKING_BOUND,
-                                  EveryEvent, JointPD, PDGains, RobotController,
-                                  Scheduler, Task, default_gains, execute, home_position)
+                                  EveryEvent, JointPD, PDGains, PolynomialReference,
+                                  RobotController, RunRefusedError, Scheduler, Task,
+                                  default_gains, execute, home_position)
 from scara_lab.robot_side.dynamics import BlockedJoint, ScaraDynamics
 from scara_lab.controller_files.files import ControllerFileError, write_coefficient_file, write_reference_file
 from scara_lab.robot_side.transfer import TransferError, serve
@@ -517,3 +518,102 @@ def test_bad_helper_arguments_are_named():
         home_position("scara")
     with pytest.raises(ValueError, match="`kp` must be an array of real numbers, got None"):
         PDGains(None, (1, 1, 1, 1))
+
+
+# ---------------------------------------------------------------------- any degree up to 5
+def quintic_trajectory():
+    """A 4-joint quintic through rest-to-rest knots: scipy builds it, in Bernstein form first."""
+    t = np.array([0.0, 0.7, 1.55, 2.3])
+    q = np.array([home_position(robot), [0.3, 0.5, 0.15, -0.4], [0.6, 0.9, 0.12, -0.8],
+                  [0.8, 1.0, 0.1, -1.0]])
+    qd = np.array([[0.0] * 4, [0.5, 0.6, -0.05, -0.6], [0.3, 0.2, -0.03, -0.3], [0.0] * 4])
+    qdd = np.array([[0.0] * 4, [0.1, -0.5, 0.0, 0.2], [-0.4, -0.6, 0.02, 0.5], [0.0] * 4])
+    traj = PPoly.from_bernstein_basis(BPoly.from_derivatives(t, np.stack([q, qd, qdd], axis=1)))
+    assert traj.c.shape == (6, 3, 4)
+    return traj
+
+
+def test_quintic_ppoly_is_evaluated_online_like_scipy():
+    traj = quintic_trajectory()
+    # Run from the PPoly itself (no file), from its start; the every-event task evaluates the
+    # 6 coefficients per joint online.  The robot's limit check of a PPoly needs a
+    # degree-generic check_limits, so the supervisor is the guard here.
+    run = execute(traj, q_initial=traj(0.0), check_file_limits=False)
+    assert run.completed and run.kind == "coefficient" and run.trajectory_start == 0.0
+    assert "quintic coefficients of 3 segments" in run.events_of("b-convert")[0].message
+    k, rows = trajectory_rows(run)
+    t = np.minimum(k * CONTROL_PERIOD, traj.x[-1])
+    assert k[-1] * CONTROL_PERIOD == pytest.approx(traj.x[-1])
+    np.testing.assert_allclose(run.q_ref[rows], traj(t), rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(run.qd_ref[rows], traj(t, 1), rtol=1e-12, atol=1e-12)
+    assert np.all(run.max_following_error() < np.array(TRACKING_BOUND))
+
+
+@pytest.mark.parametrize("degree", range(6))
+def test_every_degree_up_to_five_matches_scipy_at_every_tick(degree):
+    rng = np.random.default_rng(degree)
+    x = np.array([0.0, 0.25, 0.4, 0.9])
+    traj = PPoly(rng.normal(size=(degree + 1, 3, 4)), x)
+    ref = PolynomialReference(traj)
+    assert ref.degree == degree and ref.ticks == 901
+    got = np.array([ref.at(k) for k in range(ref.ticks)])           # (ticks, 2, 4)
+    t = np.arange(ref.ticks) * CONTROL_PERIOD
+    np.testing.assert_allclose(got[:, 0], traj(t), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], traj(t, 1), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ref.end, traj(x[-1]), rtol=1e-12)
+    np.testing.assert_array_equal(ref.start, traj.c[-1, 0])
+
+
+@pytest.mark.parametrize("c, match", [
+    (np.zeros((7, 2, 4)), r"degree 0..5 for 4 joints.*\(7, 2, 4\)"),
+    (np.zeros((4, 2, 3)), r"\(4, 2, 3\)"),
+    (np.full((4, 2, 4), np.nan), r"finite"),
+])
+def test_coefficients_beyond_quintic_or_not_four_joints_are_named(c, match):
+    with pytest.raises(ValueError, match=match):
+        PolynomialReference(PPoly(c, [0.0, 1.0, 2.0]))
+    with pytest.raises(ValueError, match="scipy.interpolate.PPoly"):
+        PolynomialReference(np.zeros((4, 2, 4)))
+
+
+def test_ppoly_source_beyond_the_limits_is_refused_before_moving():
+    q = Q.copy()
+    q[3, 1] = 2.7                                          # θ2 beyond its 2.6 rad limit
+    cabinet = RobotController()
+    with pytest.raises(RunRefusedError, match=r"`source`: the trajectory breaks the robot's "
+                                              r"limits: theta2 position"):
+        cabinet.execute(virtual_point_spline(_path.t, q))
+    assert cabinet.simulator.steps == 0 and cabinet.events[-1].kind == "a-refused"
+    # The same trajectory within the limits runs like its coefficient file.
+    run = cabinet.execute(VIRTUAL)
+    assert run.completed and run.events_of("a-read")[0].message.startswith("took a Trajectory")
+
+
+def test_ppoly_source_runs_exactly_like_its_coefficient_file(tmp_path):
+    a = execute(VIRTUAL)
+    b = execute(write(tmp_path, VIRTUAL, "coefficient"))
+    np.testing.assert_array_equal(a.q, b.q)
+
+
+def test_robot_equal_to_the_dynamics_robot_is_accepted():
+    # Regression (issue 11): `dynamics.robot != robot` compared the Scara dataclasses, whose
+    # fields are numpy arrays, and raised "truth value of an array ... is ambiguous".
+    cabinet = RobotController(robot=Scara(), dynamics=ScaraDynamics(Scara()))
+    assert cabinet.robot.parameters() == Scara().parameters()
+    with pytest.raises(ValueError, match="`robot` and `dynamics.robot` differ"):
+        RobotController(robot=Scara(l1=0.4), dynamics=ScaraDynamics(Scara()))
+    with pytest.raises(ValueError, match="differ"):
+        RobotController(robot=Scara(velocity_limits=[1.0, 5.0, 1.0, 8.0]),
+                        dynamics=ScaraDynamics())
+
+
+def test_the_controller_steps_the_simulator_through_its_public_fast_step(monkeypatch):
+    from scara_lab.robot_side.dynamics import ScaraSimulator
+
+    calls = []
+    original = ScaraSimulator.step_unchecked
+    monkeypatch.setattr(ScaraSimulator, "step", lambda self, tau: pytest.fail("checked step"))
+    monkeypatch.setattr(ScaraSimulator, "step_unchecked",
+                        lambda self, tau: (calls.append(type(tau)), original(self, tau)))
+    run = execute(VIRTUAL, q_initial=Q[0])
+    assert run.completed and len(calls) == run.time.size and set(calls) == {list}

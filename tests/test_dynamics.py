@@ -359,5 +359,5 @@ def test_checked_step_matches_the_controllers_unchecked_step():
     a, b = dyn.simulator(), dyn.simulator()
     for _ in range(50):
         a.step(np.array(tau))
-        b._step(tau)
+        b.step_unchecked(tau)
     assert a.q == b.q and a.qd == b.qd

@@ -14,7 +14,8 @@ c) install the process with the chosen controller, here independent-joint
 d) move the arm from where it stands to the trajectory's start (a
    :func:`~scara_lab.trajectories.point_to_point.trapezoidal` move);
 e) send the references: the every-event task takes one row of a reference
-   file per tick, or evaluates a coefficient file's cubics online;
+   file per tick, or evaluates a coefficient file's polynomials (any degree
+   up to 5) online;
 f) supervise: the main-event task checks following error, joint limits and
    velocity limits, and on a fault or at the end uninstalls the every
    event and stops the robot in a defined way.
@@ -38,6 +39,7 @@ import math
 import os
 import shutil
 import tempfile
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, NamedTuple, Sequence
@@ -47,9 +49,10 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
 from ..controller_files import files
-from .._validate import as_finite_array, as_scalar
+from .._validate import as_choice, as_instance, as_integer, as_path, as_scalar, as_vector
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from ..trajectories.point_to_point import trapezoidal
+from ..trajectories.timing import check_limits as _limit_violations
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
 from .transfer import fetch, parse_address
 
@@ -71,6 +74,11 @@ __all__ = [
     "home_position",
     "DEFAULT_FOLLOWING_ERROR",
     "TRACKING_BOUND",
+    "MAX_DURATION",
+    "MAX_DEGREE",
+    "APPROACH_FRACTION_RANGE",
+    "SUPERVISOR_PERIOD_RANGE",
+    "RunRefusedError",
 ]
 
 #: The every-event task's period, s (section 4: "a cada 1ms").
@@ -88,14 +96,37 @@ REST_VELOCITY = 1e-3
 #: Longest the supervisor lets the servo hold bring the arm to rest before the brakes, s.
 MAX_STOP_TIME = 1.0
 
+#: Longest run :func:`execute` accepts by default (approach, trajectory and stop), s: its
+#: record keeps about 180 bytes per 1 ms tick, so 10 minutes take about 110 MB.
+MAX_DURATION = 600.0
+#: The largest ``max_duration`` that may be asked for, s (one hour: about 650 MB of record).
+MAX_DURATION_LIMIT = 3600.0
+#: Highest polynomial degree the every-event task evaluates online (quintic segments).
+MAX_DEGREE = 5
+#: Valid ``approach_fraction``: below 1 % the approach would crawl for minutes.
+APPROACH_FRACTION_RANGE = (0.01, 1.0)
+#: Valid ``supervisor_period`` in 1 ms ticks: at 100 ms a seized joint is noticed within 0.1 s.
+SUPERVISOR_PERIOD_RANGE = (1, 100)
+#: Longest ``settle_time``, s.
+MAX_SETTLE_TIME = 10.0
+#: Largest ``velocity_tolerance`` (the supervisor then allows twice the velocity limits).
+MAX_VELOCITY_TOLERANCE = 1.0
+
 StopMode = Literal["hold", "brake"]
+
+
+class RunRefusedError(ValueError):
+    """Step a) refused what it was given to run, before anything was installed.
+
+    A file's own problems are :class:`~scara_lab.controller_files.files.ControllerFileError`;
+    this one is a run longer than ``max_duration``, or a trajectory given as a
+    PPoly that breaks the robot's limits.
+    """
 
 
 def home_position(robot: Scara | None = None) -> np.ndarray:
     """Where the simulated arm starts: stretched along x, quill at the top, wrist at 0."""
-    robot = Scara() if robot is None else robot
-    if not isinstance(robot, Scara):
-        raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
+    robot = Scara() if robot is None else as_instance("robot", robot, Scara, "scara_lab.Scara")
     return np.array([0.0, 0.0, robot.z_stroke[1], 0.0])
 
 
@@ -117,14 +148,8 @@ class PDGains:
 
     def __post_init__(self) -> None:
         for name in ("kp", "kd"):
-            v = as_finite_array(name, getattr(self, name), ndim=1)
-            if v.shape != (4,):
-                raise ValueError(f"`{name}` must have one gain per joint (4), got shape {v.shape}")
-            if np.any(v < 0):
-                j = int(np.argmax(v < 0))
-                raise ValueError(f"`{name}[{j}]` ({JOINT_NAMES[j]}) must not be negative, "
-                                 f"got {v[j]:g}")
-            object.__setattr__(self, name, tuple(float(x) for x in v))
+            object.__setattr__(self, name, as_vector(name, getattr(self, name), JOINT_NAMES,
+                                                     item="gain", nonnegative=True))
 
     def scaled(self, factor: float) -> "PDGains":
         """Both gains multiplied by ``factor`` ≥ 0 (e.g. to show gains that are too low)."""
@@ -146,10 +171,8 @@ def default_gains(dynamics: ScaraDynamics | None = None, bandwidth: float = 60.0
     trajectories within :data:`TRACKING_BOUND` and keeps ``ω · 1 ms`` small
     enough for the 1 ms sampled loop.
     """
-    dynamics = ScaraDynamics() if dynamics is None else dynamics
-    if not isinstance(dynamics, ScaraDynamics):
-        raise ValueError(f"`dynamics` must be a scara_lab.ScaraDynamics, "
-                         f"got {type(dynamics).__name__}")
+    dynamics = ScaraDynamics() if dynamics is None else \
+        as_instance("dynamics", dynamics, ScaraDynamics, "scara_lab.ScaraDynamics")
     bandwidth = as_scalar("bandwidth", bandwidth, positive=True, unit="rad/s")
     damping = as_scalar("damping", damping, positive=True)
     J = dynamics.nominal_inertias()
@@ -169,6 +192,10 @@ class Event(NamedTuple):
 class RunRecord:
     """What one execution did, tick by tick (one row per 1 ms).
 
+    The arrays take about 172 bytes per tick (five float64 arrays of 4
+    columns, the time and the saturation flags); ``following_error`` is
+    computed when asked for, not stored.
+
     Attributes
     ----------
     time : ndarray, shape (N,)
@@ -179,7 +206,8 @@ class RunRecord:
     q, qd : ndarray, shape (N, 4)
         Measured joint positions and velocities at that tick.
     following_error : ndarray, shape (N, 4)
-        ``q_ref - q``; NaN where no reference was sent.
+        ``q_ref - q``; NaN where no reference was sent (a property,
+        computed from the two on each access).
     torques : ndarray, shape (N, 4)
         Torques the drives applied during the period that starts at the tick.
     saturated : ndarray of bool, shape (N, 4)
@@ -206,7 +234,6 @@ class RunRecord:
     qd_ref: np.ndarray
     q: np.ndarray
     qd: np.ndarray
-    following_error: np.ndarray
     torques: np.ndarray
     saturated: np.ndarray
     events: list
@@ -217,6 +244,11 @@ class RunRecord:
     source: str
     kind: str
     gains: PDGains | None = None
+
+    @property
+    def following_error(self) -> np.ndarray:
+        """``q_ref - q`` per tick and joint; NaN where no reference was sent."""
+        return self.q_ref - self.q
 
     def events_of(self, prefix: str) -> list[Event]:
         """The events whose kind starts with ``prefix`` (``"f"``, ``"f-fault"``…)."""
@@ -241,16 +273,21 @@ class RunRecord:
 
 # ---------------------------------------------------------------------- b) references as numbers
 class SampledReference:
-    """References of a reference file: one row of positions and velocities per tick."""
+    """References of a reference file: one row of positions and velocities per tick.
+
+    b) The rows stay in two flat float64 buffers (8 bytes per number, no
+    Python float per value); a tick takes a 4-number view of its row.
+    """
 
     kind = "reference"
-    __slots__ = ("positions", "velocities", "ticks", "duration")
+    __slots__ = ("positions", "velocities", "ticks", "duration", "_p", "_v")
 
     def __init__(self, positions: np.ndarray, velocities: np.ndarray,
                  duration: float | None = None) -> None:
-        # b) the rows become plain floats once, so the 1 ms task only indexes.
-        self.positions = np.asarray(positions, dtype=float).tolist()
-        self.velocities = np.asarray(velocities, dtype=float).tolist()
+        self.positions = np.ascontiguousarray(positions, dtype=float)
+        self.velocities = np.ascontiguousarray(velocities, dtype=float)
+        self._p = memoryview(self.positions.reshape(-1))
+        self._v = memoryview(self.velocities.reshape(-1))
         self.ticks = len(self.positions)
         # The last row is the final instant, which may come less than 1 ms after the one before.
         self.duration = (self.ticks - 1) * CONTROL_PERIOD if duration is None else float(duration)
@@ -258,45 +295,58 @@ class SampledReference:
     @property
     def start(self) -> np.ndarray:
         """Joint positions of the first row (where the approach move must bring the arm)."""
-        return np.array(self.positions[0])
+        return self.positions[0].copy()
 
     @property
     def end(self) -> np.ndarray:
         """Joint positions of the last row."""
-        return np.array(self.positions[-1])
+        return self.positions[-1].copy()
 
-    def at(self, k: int) -> tuple[list, list]:
-        """The references of tick ``k`` (0 = the first row)."""
-        return self.positions[k], self.velocities[k]
+    def at(self, k: int) -> tuple[memoryview, memoryview]:
+        """The references of tick ``k`` (0 = the first row), as 4-number views."""
+        i = 4 * k
+        return self._p[i:i + 4], self._v[i:i + 4]
 
     def describe(self) -> str:
         """One line for the event log (step b)."""
         return f"{self.ticks} rows of references ({self.duration:.3f} s at 1 ms)"
 
 
-class PolynomialReference:
-    """References evaluated online from cubic coefficients (a coefficient file).
+_DEGREE_NAMES = ("constant", "linear", "quadratic", "cubic", "quartic", "quintic")
 
-    Every tick evaluates, per joint, ``q = ((a3 τ + a2) τ + a1) τ + a0`` and its
-    derivative in the current segment's local time ``τ``; the segment index
-    only moves forward, so a tick costs a few multiplications.
+
+class PolynomialReference:
+    """References evaluated online from polynomial coefficients (a coefficient file).
+
+    Any degree up to :data:`MAX_DEGREE` (a quintic segment has 6 coefficients
+    per joint): the trajectory's ``c[k, i, j]`` multiplies ``(t - x[i])**(n - k)``
+    as in :class:`scipy.interpolate.PPoly`.  Every tick evaluates, per joint,
+    the position and its derivative in the current segment's local time
+    ``τ`` by one Horner pass over the coefficients ``a_n … a_0``::
+
+        d ← d τ + p,   p ← p τ + a_k        (p = q(τ), d = q̇(τ) at the end)
+
+    and the segment index only moves forward, so a tick costs a few
+    multiplications per coefficient.
     """
 
     kind = "coefficient"
-    __slots__ = ("trajectory", "breaks", "coefficients", "ticks", "duration", "_seg")
+    __slots__ = ("trajectory", "breaks", "coefficients", "degree", "ticks", "duration", "_seg")
 
     def __init__(self, traj: PPoly) -> None:
+        as_instance("traj", traj, PPoly, "scipy.interpolate.PPoly")
         c = np.asarray(traj.c, dtype=float)
-        if c.ndim != 3 or c.shape[2] != 4 or c.shape[0] > 4:
-            raise ValueError(f"a coefficient trajectory must be cubic with 4 joints, "
-                             f"got coefficients of shape {c.shape}")
-        cc = np.zeros((4,) + c.shape[1:])
-        cc[4 - c.shape[0]:] = c
+        if c.ndim != 3 or c.shape[2] != 4 or not 1 <= c.shape[0] <= MAX_DEGREE + 1 \
+                or not np.all(np.isfinite(c)):
+            raise ValueError(f"a coefficient trajectory must have finite polynomial coefficients "
+                             f"of degree 0..{MAX_DEGREE} for 4 joints, shape (degree + 1, "
+                             f"segments, 4), got coefficients of shape {c.shape}")
         x = np.asarray(traj.x, dtype=float)
         self.trajectory = traj
+        self.degree = c.shape[0] - 1
         self.breaks = (x - x[0]).tolist()
-        # Per segment, per joint: (a3, a2, a1, a0).
-        self.coefficients = np.moveaxis(cc, 0, -1).tolist()
+        # Per segment, per joint: (a_n, ..., a_1, a_0), highest power first.
+        self.coefficients = np.moveaxis(c, 0, -1).tolist()
         self.duration = float(x[-1] - x[0])
         self.ticks = int(math.ceil(self.duration / CONTROL_PERIOD - 1e-9)) + 1
         self._seg = 0
@@ -304,7 +354,7 @@ class PolynomialReference:
     @property
     def start(self) -> np.ndarray:
         """Joint positions at the first breakpoint."""
-        return np.array([c[3] for c in self.coefficients[0]])
+        return np.array([cs[-1] for cs in self.coefficients[0]])
 
     @property
     def end(self) -> np.ndarray:
@@ -312,7 +362,7 @@ class PolynomialReference:
         return np.array(self.at(self.ticks - 1, rewind=True)[0])
 
     def at(self, k: int, rewind: bool = False) -> tuple[list, list]:
-        """The references of tick ``k``: the cubics at ``min(k · 1 ms, duration)``."""
+        """The references of tick ``k``: the polynomials at ``min(k · 1 ms, duration)``."""
         t = k * CONTROL_PERIOD
         if t > self.duration:
             t = self.duration
@@ -326,16 +376,20 @@ class PolynomialReference:
         if not rewind:
             self._seg = seg
         tau = t - b[seg]
-        q, v = [0.0] * 4, [0.0] * 4
-        for j, (a3, a2, a1, a0) in enumerate(self.coefficients[seg]):
-            q[j] = ((a3 * tau + a2) * tau + a1) * tau + a0
-            v[j] = (3.0 * a3 * tau + 2.0 * a2) * tau + a1
+        q, v = [], []
+        for cs in self.coefficients[seg]:
+            p = d = 0.0
+            for a in cs:
+                d = d * tau + p
+                p = p * tau + a
+            q.append(p)
+            v.append(d)
         return q, v
 
     def describe(self) -> str:
         """One line for the event log (step b)."""
-        return (f"cubic coefficients of {len(self.coefficients)} segments for 4 joints "
-                f"({self.duration:.3f} s), evaluated online every 1 ms")
+        return (f"{_DEGREE_NAMES[self.degree]} coefficients of {len(self.coefficients)} segments "
+                f"for 4 joints ({self.duration:.3f} s), evaluated online every 1 ms")
 
 
 # ---------------------------------------------------------------------- c) the controller
@@ -391,9 +445,8 @@ class Task:
     name = "task"
 
     def __init__(self, period: int, priority: int) -> None:
-        if not isinstance(period, int) or period < 1:
-            raise ValueError(f"`period` must be a positive number of ticks, got {period!r}")
-        self.period, self.priority = period, priority
+        self.period = as_integer("period", period, low=1, what="a positive number of ticks")
+        self.priority = priority
         self.installed_at: int | None = None
 
     def run(self, tick: int, scheduler: "Scheduler") -> None:    # pragma: no cover - abstract
@@ -467,7 +520,11 @@ class MainEvent(Task):
     sent and with the robot's limits:
 
     * following error ``|q_ref - q|`` above ``max_following_error``;
-    * a joint beyond its joint limit;
+    * a joint beyond its joint limit, except for a servo that sags against a
+      limit the reference itself keeps: while the set point is within the
+      limits, a joint may pass them by up to :data:`TRACKING_BOUND` (plain
+      PD holds the quill with a static error ``m3 g0 / Kp``, so a trajectory
+      that ends exactly at ``d3 = 0`` sits about 1.3 mm below it);
     * a joint faster than its velocity limit (times ``1 + velocity_tolerance``).
 
     On a fault it logs it, uninstalls the every-event task (no reference is
@@ -493,6 +550,7 @@ class MainEvent(Task):
         self.stop_mode = stop
         self.lo = robot.joint_limits[:, 0].tolist()
         self.hi = robot.joint_limits[:, 1].tolist()
+        self.overtravel = list(TRACKING_BOUND)
         self.vmax = (robot.velocity_limits * (1.0 + velocity_tolerance)).tolist()
         self.settle_ticks = int(round(settle_time / CONTROL_PERIOD))
         self.max_stop_ticks = max(self.settle_ticks, int(round(MAX_STOP_TIME / CONTROL_PERIOD)))
@@ -513,14 +571,30 @@ class MainEvent(Task):
                 if abs(e) > self.max_error[j]:
                     return ("f-fault", f"following error of {JOINT_NAMES[j]} is {e:+.4g} {unit}, "
                                        f"beyond ±{self.max_error[j]:.4g} {unit}")
-            if q[j] < self.lo[j] - 1e-9 or q[j] > self.hi[j] + 1e-9:
-                return ("f-fault", f"{JOINT_NAMES[j]} = {q[j]:.4g} {unit} is beyond its joint "
-                                   f"limit [{self.lo[j]:.4g}, {self.hi[j]:.4g}] {unit}")
+            lo, hi = self.lo[j] - 1e-9, self.hi[j] + 1e-9
+            if not lo <= q[j] <= hi:
+                problem = self._beyond_limit(j, q[j], unit)
+                if problem is not None:
+                    return problem
             if abs(qd[j]) > self.vmax[j]:
                 return ("f-fault", f"{JOINT_NAMES[j]} moves at {qd[j]:+.4g} {unit}/s, beyond "
                                    f"its velocity limit {self.robot.velocity_limits[j]:.4g} "
                                    f"{unit}/s")
         return None
+
+    def _beyond_limit(self, j: int, x: float, unit: str) -> tuple[str, str] | None:
+        """The fault of joint ``j`` at ``x`` beyond a limit, or None for a servo sag at a stop."""
+        lo, hi = self.lo[j], self.hi[j]
+        where = (f"{JOINT_NAMES[j]} = {x:.4g} {unit} is beyond its joint limit "
+                 f"[{lo:.4g}, {hi:.4g}] {unit}")
+        ref = self.controller.q_ref
+        if ref is None or not lo - 1e-9 <= ref[j] <= hi + 1e-9:
+            return ("f-fault", where)
+        margin = self.overtravel[j]
+        if lo - margin <= x <= hi + margin:
+            return None            # the set point is within the limits: the servo's own error
+        return ("f-fault", f"{where} by more than the tracking bound {margin:.4g} {unit} "
+                           f"(its set point {ref[j]:.4g} {unit} is within the limits)")
 
     def run(self, tick: int, scheduler: "Scheduler") -> None:
         """Check the robot; on a fault or at the end stop it, then wait until it rests."""
@@ -595,14 +669,15 @@ class Scheduler:
         self.events: list[Event] = []
         self.faults = list(faults)
         self.trajectory_start_tick: int | None = None
-        # The record, as flat lists (cheaper than numpy writes per tick).
-        self._t: list = []
-        self._qr: list = []
-        self._vr: list = []
-        self._q: list = []
-        self._qd: list = []
-        self._tau: list = []
-        self._sat: list = []
+        # The record: flat float64 (and int8) buffers, 8 bytes a number, that become numpy
+        # arrays without a copy at the end (a Python list would hold a 24-byte float object
+        # and an 8-byte pointer per number).
+        self._qr = array("d")
+        self._vr = array("d")
+        self._q = array("d")
+        self._qd = array("d")
+        self._tau = array("d")
+        self._sat = array("b")
 
     @property
     def time(self) -> float:
@@ -632,8 +707,9 @@ class Scheduler:
         sim, ctrl = self.sim, self.controller
         nan4 = [math.nan] * 4
         pending = sorted(self.faults, key=lambda f: f.at)
-        t_, qr_, vr_, q_, qd_, tau_, sat_ = (self._t, self._qr, self._vr, self._q, self._qd,
-                                            self._tau, self._sat)
+        qr_, vr_, q_, qd_, tau_, sat_ = (self._qr, self._vr, self._q, self._qd, self._tau,
+                                         self._sat)
+        step = sim.step_unchecked           # the controller's torques are 4 floats: no checks
         while self.tasks and self.tick < max_ticks:
             tick = self.tick
             for task in tuple(self.tasks):
@@ -647,7 +723,6 @@ class Scheduler:
                     sim.block(f.joint)
                     self.log("injected", f"{JOINT_NAMES[f.joint]} seizes (blocked joint)")
             q, qd = sim.q, sim.qd
-            t_.append(tick)
             if every.last_sent == tick:
                 qr_.extend(every.sent_q)
                 vr_.extend(every.sent_qd)
@@ -656,7 +731,7 @@ class Scheduler:
                 vr_.extend(nan4)
             q_.extend(q)
             qd_.extend(qd)
-            sim._step(ctrl.torque(q, qd))          # 4 floats by construction: no checks per tick
+            step(ctrl.torque(q, qd))
             tau_.extend(sim.applied)
             sat_.extend(sim.saturated)
             self.tick += 1
@@ -665,23 +740,29 @@ class Scheduler:
                                   f"installed")
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The tick-by-tick record as arrays, one row per tick (see :class:`RunRecord`)."""
-        n = len(self._t)
+        """The tick-by-tick record as arrays, one row per tick (see :class:`RunRecord`).
+
+        The arrays share the record's buffers (no copy); the scheduler records
+        nothing more after this.
+        """
+        n = len(self._q) // 4
         shape = (n, 4)
+        as_rows = lambda buf, dtype: np.frombuffer(buf, dtype=dtype).reshape(shape)  # noqa: E731
         return {
-            "time": np.asarray(self._t, dtype=float) * CONTROL_PERIOD,
-            "q_ref": np.asarray(self._qr, dtype=float).reshape(shape),
-            "qd_ref": np.asarray(self._vr, dtype=float).reshape(shape),
-            "q": np.asarray(self._q, dtype=float).reshape(shape),
-            "qd": np.asarray(self._qd, dtype=float).reshape(shape),
-            "torques": np.asarray(self._tau, dtype=float).reshape(shape),
-            "saturated": np.asarray(self._sat, dtype=bool).reshape(shape),
+            "time": np.arange(n) * CONTROL_PERIOD,
+            "q_ref": as_rows(self._qr, float),
+            "qd_ref": as_rows(self._vr, float),
+            "q": as_rows(self._q, float),
+            "qd": as_rows(self._qd, float),
+            "torques": as_rows(self._tau, float),
+            "saturated": as_rows(self._sat, np.int8).view(bool),
         }
 
 
 # ---------------------------------------------------------------------- argument checks
-#: What :func:`execute` runs: a local file, ``(host, port, filename)`` or ``"tftp://..."``.
-Source = str | os.PathLike | tuple[str, int, str]
+#: What :func:`execute` runs: a local file, ``(host, port, filename)``, ``"tftp://..."``, or a
+#: trajectory held in memory (a scipy PPoly of 4 joints).
+Source = str | os.PathLike | tuple[str, int, str] | PPoly
 
 
 def _tftp_tuple(source: tuple) -> tuple[str, int, str]:
@@ -743,7 +824,8 @@ class RobotController:
     robot : Scara, optional
         Kinematics and limits; default ``Scara()`` (or ``dynamics.robot``).
     dynamics : ScaraDynamics, optional
-        The simulated robot's model; default ``ScaraDynamics(robot)``.
+        The simulated robot's model; default ``ScaraDynamics(robot)``.  When
+        both are given they must describe the same robot (equal parameters).
     q_initial : array_like, shape (4,), optional
         Where the arm stands at first; default :func:`home_position`.
 
@@ -757,22 +839,19 @@ class RobotController:
 
     def __init__(self, robot: Scara | None = None, dynamics: ScaraDynamics | None = None,
                  q_initial: ArrayLike | None = None) -> None:
-        if dynamics is not None and not isinstance(dynamics, ScaraDynamics):
-            raise ValueError(f"`dynamics` must be a scara_lab.ScaraDynamics, "
-                             f"got {type(dynamics).__name__}")
-        if robot is not None and not isinstance(robot, Scara):
-            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(robot).__name__}")
+        if dynamics is not None:
+            as_instance("dynamics", dynamics, ScaraDynamics, "scara_lab.ScaraDynamics")
+        if robot is not None:
+            as_instance("robot", robot, Scara, "scara_lab.Scara")
         if dynamics is None:
-            robot = Scara() if robot is None else robot
-            dynamics = ScaraDynamics(robot=robot)
-        elif robot is not None and dynamics.robot is not robot and dynamics.robot != robot:
-            raise ValueError("`robot` and `dynamics.robot` differ; give one of them")
+            dynamics = ScaraDynamics(robot=Scara() if robot is None else robot)
+        elif robot is not None and not _same_robot(robot, dynamics.robot):
+            raise ValueError("`robot` and `dynamics.robot` differ; give one of them "
+                             "(or two robots with the same parameters)")
         self.dynamics = dynamics
         self.robot = dynamics.robot
-        q0 = home_position(self.robot) if q_initial is None else q_initial
-        q0 = as_finite_array("q_initial", q0, ndim=1)
-        if q0.shape != (4,):
-            raise ValueError(f"`q_initial` must be 4 joint values, got shape {q0.shape}")
+        q0 = as_vector("q_initial", home_position(self.robot) if q_initial is None
+                       else q_initial, JOINT_NAMES)
         self.robot.check_joint_limits(q0, what="q_initial")
         self.simulator = dynamics.simulator(q0, dt=CONTROL_PERIOD)
         self.events: list[Event] = []
@@ -793,12 +872,13 @@ class RobotController:
             address = parse_address(source)
         if address is None:
             if not isinstance(source, (str, os.PathLike)):
-                raise ValueError(f"`source` must be a file path, (host, port, filename) or "
-                                 f"'tftp://host:port/filename', got {source!r}")
+                raise ValueError(f"`source` must be a file path, (host, port, filename), "
+                                 f"'tftp://host:port/filename' or a scipy PPoly, "
+                                 f"got {source!r:.80}")
             path = Path(source)
             return path, str(path), None, None
         host, port, name = address
-        if download_dir is not None and not Path(download_dir).is_dir():
+        if download_dir is not None and not as_path("download_dir", download_dir).is_dir():
             raise ValueError(f"`download_dir` must be an existing folder, got "
                              f"{str(download_dir)!r}")
         folder = Path(download_dir) if download_dir is not None else Path(
@@ -829,13 +909,22 @@ class RobotController:
         """
         if kind is None:
             kind = files.detect_layout(path)
+        as_choice("kind", kind, ("reference", "coefficient"))
         robot = self.robot if check_limits else None
         if kind == "reference":
             ref = files.read_reference_file(path, robot=robot, dt=CONTROL_PERIOD)
             return SampledReference(ref.positions, ref.velocities, ref.duration)
-        if kind == "coefficient":
-            return PolynomialReference(files.read_coefficient_file(path, robot=robot))
-        raise ValueError(f"`kind` must be 'reference' or 'coefficient', got {kind!r}")
+        return PolynomialReference(files.read_coefficient_file(path, robot=robot))
+
+    def _from_memory(self, traj: PPoly, check_limits: bool) -> PolynomialReference:
+        """a) + b) for a trajectory given as a PPoly: its shape and the robot's limits."""
+        src = PolynomialReference(traj)
+        if check_limits:
+            broken = _limit_violations(traj, self.robot)
+            if broken:
+                raise RunRefusedError(f"`source`: the trajectory breaks the robot's limits: "
+                               f"{broken[0]} ({len(broken)} stretch(es) beyond a limit in all)")
+        return src
 
     # -- the whole run ---------------------------------------------------------
     def execute(
@@ -853,49 +942,71 @@ class RobotController:
         faults: Sequence[BlockedJoint] = (),
         settle_time: float = 0.1,
         supervisor_period: int = SUPERVISOR_TICKS,
+        max_duration: float = MAX_DURATION,
         download_dir: str | os.PathLike | None = None,
         timeout: float = 1.0,
         retries: int = 3,
     ) -> RunRecord:
         """Run a controller file, steps a) to f).  See :func:`execute` for the parameters."""
-        if stop not in ("hold", "brake"):
-            raise ValueError(f"`stop` must be 'hold' or 'brake', got {stop!r}")
-        approach_fraction = as_scalar("approach_fraction", approach_fraction)
-        if not 0 < approach_fraction <= 1:
-            raise ValueError(f"`approach_fraction` must be in (0, 1], got {approach_fraction!r}")
-        velocity_tolerance = as_scalar("velocity_tolerance", velocity_tolerance, nonnegative=True)
-        settle_time = as_scalar("settle_time", settle_time, nonnegative=True, unit="s")
-        if isinstance(supervisor_period, bool) or not isinstance(supervisor_period,
-                                                                 (int, np.integer)) \
-                or supervisor_period < 1:
-            raise ValueError(f"`supervisor_period` must be a positive whole number of 1 ms "
-                             f"ticks, got {supervisor_period!r}")
-        supervisor_period = int(supervisor_period)
-        max_err = DEFAULT_FOLLOWING_ERROR if max_following_error is None else max_following_error
-        max_err = as_finite_array("max_following_error", max_err, ndim=1)
-        if max_err.shape != (4,) or np.any(max_err <= 0):
-            raise ValueError(f"`max_following_error` must be 4 positive numbers, "
-                             f"got {max_err.tolist()}")
+        as_choice("stop", stop, ("hold", "brake"))
+        if kind is not None:
+            as_choice("kind", kind, ("reference", "coefficient"))
+        lo, hi = APPROACH_FRACTION_RANGE
+        approach_fraction = as_scalar("approach_fraction", approach_fraction, low=lo, high=hi)
+        velocity_tolerance = as_scalar("velocity_tolerance", velocity_tolerance, nonnegative=True,
+                                       high=MAX_VELOCITY_TOLERANCE)
+        settle_time = as_scalar("settle_time", settle_time, nonnegative=True, unit="s",
+                                high=MAX_SETTLE_TIME)
+        lo, hi = SUPERVISOR_PERIOD_RANGE
+        supervisor_period = as_integer(
+            "supervisor_period", supervisor_period, low=lo, high=hi,
+            what=f"a positive whole number of 1 ms ticks, at most {hi} (a fault must be "
+                 f"noticed within {hi * CONTROL_PERIOD:g} s)")
+        max_duration = as_scalar("max_duration", max_duration, positive=True, unit="s",
+                                 high=MAX_DURATION_LIMIT)
+        max_err = as_vector("max_following_error", DEFAULT_FOLLOWING_ERROR
+                            if max_following_error is None else max_following_error,
+                            JOINT_NAMES, item="bound", positive=True)
         faults = _as_faults(faults)
         gains = default_gains(self.dynamics) if gains is None else _as_gains(gains)
 
-        # a) read and verify the file (a download first for a TFTP source).
-        path, label, fetched, scratch = self._obtain(source, download_dir, timeout, retries)
+        # a) read and verify the file (a download first for a TFTP source), or take the
+        # trajectory given in memory.
+        fetched, label = None, "the source"
         try:
-            src = self.read(path, kind, check_limits=check_file_limits)
-        except files.ControllerFileError as exc:
+            if isinstance(source, PPoly):
+                label = f"a {type(source).__name__} given in memory"
+                src = self._from_memory(source, check_file_limits)
+            else:
+                path, label, fetched, scratch = self._obtain(source, download_dir, timeout,
+                                                             retries)
+                try:
+                    src = self.read(path, kind, check_limits=check_file_limits)
+                finally:
+                    if scratch is not None:       # b) holds the numbers now; the download can go
+                        shutil.rmtree(scratch, ignore_errors=True)
+
+            # d) the approach: a trapezoidal move from where the arm stands to the start,
+            # played by the every-event task before the trajectory.
+            q_now = np.array(self.simulator.q)
+            move = None
+            if np.any(np.abs(src.start - q_now) > 1e-9):
+                move = trapezoidal(q_now, src.start,
+                                   vmax=approach_fraction * self.robot.velocity_limits,
+                                   amax=approach_fraction * self.robot.acceleration_limits)
+            _check_duration(src.duration, 0.0 if move is None else move.duration, max_duration)
+        except (files.ControllerFileError, RunRefusedError) as exc:
             self.events.append(Event(0.0, "a-refused", f"{label}: {exc}; nothing installed, "
                                                        f"nothing moves"))
             raise
-        finally:
-            if scratch is not None:       # b) holds the numbers now; the download can go
-                shutil.rmtree(scratch, ignore_errors=True)
+
         controller = JointPD(gains, self.dynamics.quill_mass * self.dynamics.gravity
                              if gravity_compensation else 0.0)
         scheduler = Scheduler(controller, self.simulator, faults)
         if fetched is not None:
             scheduler.log("a-fetch", fetched)
-        scheduler.log("a-read", f"read and verified the {src.kind} file {label}")
+        scheduler.log("a-read", f"read and verified the {src.kind} file {label}"
+                      if not isinstance(source, PPoly) else f"took {label}")
         # b) convert to numbers.
         scheduler.log("b-convert", f"converted to numbers: {src.describe()}")
 
@@ -905,14 +1016,8 @@ class RobotController:
         scheduler.log("c-install", f"process installed: independent-joint {law}, "
                                    f"Kp = {fmt(gains.kp)}, Kd = {fmt(gains.kd)}")
 
-        # d) the approach: a trapezoidal move from where the arm stands to the start,
-        # played by the every-event task before the trajectory.
-        q_now = np.array(self.simulator.q)
         segments: list[tuple[str, Any]] = []
-        if np.any(np.abs(src.start - q_now) > 1e-9):
-            move = trapezoidal(q_now, src.start,
-                               vmax=approach_fraction * self.robot.velocity_limits,
-                               amax=approach_fraction * self.robot.acceleration_limits)
+        if move is not None:
             segments.append(("approach", PolynomialReference(move)))
             approach = (f"trapezoidal move from q = {fmt(q_now)} to the start "
                         f"{fmt(src.start)} in {move.duration:.3f} s "
@@ -923,7 +1028,7 @@ class RobotController:
 
         # c) the two tasks of the process.
         every = EveryEvent(segments, controller)
-        supervisor = MainEvent(every, controller, self.simulator, self.robot, max_err.tolist(),
+        supervisor = MainEvent(every, controller, self.simulator, self.robot, list(max_err),
                                stop, velocity_tolerance, settle_time, supervisor_period)
         scheduler.install(every)
         scheduler.install(supervisor)
@@ -934,11 +1039,8 @@ class RobotController:
         total = sum(s.ticks for _, s in segments)
         scheduler.run(every, max_ticks=total + supervisor.max_stop_ticks
                       + 2 * supervisor_period + 10)
-        arrays = scheduler.arrays()
-        err = arrays["q_ref"] - arrays["q"]
         start_tick = scheduler.trajectory_start_tick
         return RunRecord(
-            following_error=err,
             events=scheduler.events,
             completed=supervisor.completed and supervisor.fault is None,
             trajectory_start=math.nan if start_tick is None else start_tick * CONTROL_PERIOD,
@@ -948,8 +1050,30 @@ class RobotController:
             source=label,
             kind=src.kind,
             gains=gains,
-            **arrays,
+            **scheduler.arrays(),
         )
+
+
+def _same_robot(a: Scara, b: Scara) -> bool:
+    """Whether two robots have the same parameters (``==`` would compare numpy arrays)."""
+    return a is b or a.parameters() == b.parameters()
+
+
+#: Bytes of run record per tick, for the duration error's estimate (measured in the tests).
+_RECORD_BYTES_PER_TICK = 180
+
+
+def _check_duration(trajectory: float, approach: float, bound: float) -> None:
+    """Refuse a run longer than ``bound`` s before anything is installed."""
+    total = trajectory + approach
+    if total > bound:
+        size = (total + MAX_STOP_TIME) / CONTROL_PERIOD * _RECORD_BYTES_PER_TICK
+        size = f"{size / 1e9:.3g} GB" if size >= 1e9 else f"{size / 1e6:.3g} MB"
+        raise RunRefusedError(
+            f"`source`: the run would last {total:.6g} s (trajectory {trajectory:.6g} s, "
+            f"approach {approach:.6g} s), beyond the {bound:g} s that `max_duration` allows "
+            f"(its record would take about {size} at 1 ms); pass a larger "
+            f"`max_duration` (at most {MAX_DURATION_LIMIT:g} s) or split the trajectory")
 
 
 def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple | None = None,
@@ -959,9 +1083,13 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
 
     Parameters
     ----------
-    source : path, ``(host, port, filename)`` or ``"tftp://host:port/filename"``
+    source : path, ``(host, port, filename)``, ``"tftp://host:port/filename"`` or PPoly
         The reference or coefficient file, or where a TFTP server offers it
-        (it is then downloaded first, as the paper's controller does).
+        (it is then downloaded first, as the paper's controller does).  A
+        :class:`scipy.interpolate.PPoly` of 4 joints and degree up to
+        :data:`MAX_DEGREE` is run as a coefficient file would be, without
+        the file: step a) checks its shape and (with ``check_file_limits``)
+        the robot's limits.
     robot : Scara, optional
         Kinematics and limits (default ``Scara()``).
     gains : PDGains or (kp, kd), optional
@@ -979,22 +1107,30 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
         Supervisor's bound per joint; default :data:`DEFAULT_FOLLOWING_ERROR`.
     velocity_tolerance : float
         The supervisor allows velocities up to ``(1 + velocity_tolerance)``
-        times the limits (default 0.1) for the servo's transients.
+        times the limits (default 0.1) for the servo's transients; at most 1.
     check_file_limits : bool
         Refuse, before moving, a trajectory that breaks the robot's joint or
         velocity limits (default True).  With False the supervisor is the
         only guard.
     approach_fraction : float
         The approach move uses this fraction of the robot's velocity and
-        acceleration limits (default 0.5).
+        acceleration limits (default 0.5), within
+        :data:`APPROACH_FRACTION_RANGE` = [0.01, 1].
     gravity_compensation : bool
         Add the quill's weight to the d3 torque (default False: plain PD).
     faults : BlockedJoint or sequence of BlockedJoint or (joint, at) pairs
         Fault injection: joints that seize, at times after the trajectory's start.
     settle_time : float
-        How long the supervisor watches the stopped robot before it ends the run, s.
+        How long the supervisor watches the stopped robot before it ends the run, s
+        (0 to 10).
     supervisor_period : int
-        The main event's period in ms (default 10).
+        The main event's period in ms (default 10), within
+        :data:`SUPERVISOR_PERIOD_RANGE` = 1..100.
+    max_duration : float
+        The longest run accepted, approach and trajectory, s (default
+        :data:`MAX_DURATION` = 600; at most 3600).  The run record keeps
+        about 180 bytes per 1 ms tick, so the bound keeps a run within about
+        110 MB (650 MB at 3600 s) and a few seconds of computing.
     download_dir : path, optional
         Where a TFTP source is downloaded (default: a new temporary folder).
     timeout, retries : float, int
@@ -1014,6 +1150,10 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
     ValueError
         A bad argument, named in the message (checked before anything is
         read or moved).
+    RunRefusedError
+        A :class:`ValueError`: a run longer than ``max_duration``, or a PPoly
+        ``source`` beyond the robot's limits (refused in step a), before
+        anything moves).
 
     Examples
     --------

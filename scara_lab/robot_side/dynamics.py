@@ -64,43 +64,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
 from numpy.typing import ArrayLike
 
-from .._validate import as_finite_array, as_scalar
+from .._validate import as_finite_array, as_instance, as_integer, as_scalar, as_vector
 from ..robot.scara import JOINT_NAMES, Scara
 
 __all__ = ["ScaraDynamics", "ScaraSimulator", "BlockedJoint"]
 
-_COUPLED = (0, 1, 3)      # θ1, θ2, θ4 share the inertia matrix; d3 is on its own
+_JOINT_INDEX = f"a joint index 0..3 ({', '.join(JOINT_NAMES)})"
 
 
 def _joint_index(name: str, joint: object) -> int:
     """A joint index 0..3 (an integer; a bool or a float such as 1.0 is a slip)."""
-    if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)) \
-            or not 0 <= joint <= 3:
-        raise ValueError(f"`{name}` must be a joint index 0..3 ({', '.join(JOINT_NAMES)}), "
-                         f"got {joint!r}")
-    return int(joint)
-
-
-def _four(name: str, value: ArrayLike, positive: bool = False, nonnegative: bool = False
-          ) -> tuple:
-    v = as_finite_array(name, value, ndim=1)
-    if v.shape != (4,):
-        raise ValueError(f"`{name}` must have one value per joint (4), got shape {v.shape}")
-    if positive and np.any(v <= 0):
-        j = int(np.argmax(v <= 0))
-        raise ValueError(f"`{name}` must be positive, but `{name}[{j}]` ({JOINT_NAMES[j]}) "
-                         f"is {v[j]:g}")
-    if nonnegative and np.any(v < 0):
-        j = int(np.argmax(v < 0))
-        raise ValueError(f"`{name}` must not be negative, but `{name}[{j}]` ({JOINT_NAMES[j]}) "
-                         f"is {v[j]:g}")
-    return tuple(float(x) for x in v)
+    return as_integer(name, joint, low=0, high=3, what=_JOINT_INDEX)
 
 
 def _broadcast(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> tuple[int, ...]:
@@ -110,6 +90,64 @@ def _broadcast(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> tuple[
     except ValueError:
         raise ValueError(f"`{name_a}` (shape {a.shape}) and `{name_b}` (shape {b.shape}) must "
                          f"have the same shape, or shapes that broadcast") from None
+
+
+# ---------------------------------------------------------------------- the model, written once
+# Each term of M(q) q̈ + C(q, q̇) q̇ + g + f(q̇) = τ is one function below.  They take plain
+# floats (the simulator's 1 kHz loop, with math.tanh) or numpy arrays of any shape (the array
+# API of ScaraDynamics, with np.tanh), so the equations exist once and both paths use them.
+
+class _Constants(NamedTuple):
+    """The model's constant parts, from :class:`ScaraDynamics` (see the module docstring)."""
+
+    m11: float          # a + b + I4 + N1² Jm1   (M11 without its 2 c cos θ2)
+    m12: float          # b + I4                  (M12 without its c cos θ2)
+    m22: float          # b + I4 + N2² Jm2
+    m33: float          # m3 + N3² Jm3
+    m44: float          # I4 + N4² Jm4
+    i4: float           # M14 = M24 = I4
+    c: float            # (m2 lc2 + m3 l2) l1
+    weight: float       # m3 g0, the quill's gravity term
+    viscous: tuple      # b_j
+    coulomb: tuple      # F_j
+    inv_v: tuple        # 1 / v_j
+    limits: tuple       # the drives' peak torques
+
+
+def _inertia(k: _Constants, c2: Any) -> tuple:
+    """The entries of ``M(q)`` from ``cos θ2``: ``(M11, M12, M22, M33, M44, M14 = M24)``."""
+    return (k.m11 + 2.0 * k.c * c2, k.m12 + k.c * c2, k.m22, k.m33, k.m44, k.i4)
+
+
+def _coriolis(k: _Constants, s2: Any, v0: Any, v1: Any) -> tuple:
+    """``(C q̇)_1, (C q̇)_2`` from ``sin θ2`` and the arm's rates (zero for d3 and θ4)."""
+    h = k.c * s2
+    return -h * (2.0 * v0 * v1 + v1 * v1), h * v0 * v0
+
+
+def _friction(k: _Constants, v0: Any, v1: Any, v2: Any, v3: Any, tanh) -> tuple:
+    """``f_j = b_j q̇_j + F_j tanh(q̇_j / v_j)`` for the four joints."""
+    b, F, w = k.viscous, k.coulomb, k.inv_v
+    return (b[0] * v0 + F[0] * tanh(v0 * w[0]), b[1] * v1 + F[1] * tanh(v1 * w[1]),
+            b[2] * v2 + F[2] * tanh(v2 * w[2]), b[3] * v3 + F[3] * tanh(v3 * w[3]))
+
+
+def _dense(m: tuple) -> np.ndarray:
+    """``M`` as a 4×4 array from the entries :func:`_inertia` gives for one state."""
+    m11, m12, m22, m33, m44, i4 = m
+    return np.array([[m11, m12, 0.0, i4], [m12, m22, 0.0, i4],
+                     [0.0, 0.0, m33, 0.0], [i4, i4, 0.0, m44]])
+
+
+def _solve_reduced(m: tuple, rhs: Sequence[float], held: Sequence[int]) -> list[float]:
+    """``q̈`` with the ``held`` joints stopped: the free rows and columns of ``M``, solved."""
+    free = [j for j in range(4) if j not in held]
+    out = [0.0] * 4
+    if free:
+        sol = np.linalg.solve(_dense(m)[np.ix_(free, free)], np.asarray(rhs, dtype=float)[free])
+        for j, a in zip(free, sol.tolist()):
+            out[j] = a
+    return out
 
 
 @dataclass(frozen=True)
@@ -189,24 +227,27 @@ class ScaraDynamics:
     torque_limits: tuple = (150.0, 60.0, 400.0, 6.0)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.robot, Scara):
-            raise ValueError(f"`robot` must be a scara_lab.Scara, got {type(self.robot).__name__}")
+        as_instance("robot", self.robot, Scara, "scara_lab.Scara")
         for name in ("link_masses", "com_distances", "link_inertias"):
-            v = as_finite_array(name, getattr(self, name), ndim=1)
-            if v.shape != (2,) or np.any(v < 0):
-                raise ValueError(f"`{name}` must be two non-negative numbers (link 1, link 2), "
-                                 f"got {v.tolist()}")
-            object.__setattr__(self, name, tuple(float(x) for x in v))
+            object.__setattr__(self, name, as_vector(name, getattr(self, name),
+                                                     ("link 1", "link 2"), per="link",
+                                                     nonnegative=True))
         for name in ("quill_mass", "wrist_inertia", "gravity"):
             object.__setattr__(self, name, as_scalar(name, getattr(self, name), nonnegative=True))
         for name, kind in (("gear_ratios", "positive"), ("rotor_inertias", "nonnegative"),
                            ("viscous", "nonnegative"), ("coulomb", "nonnegative"),
                            ("friction_velocity", "positive"), ("torque_limits", "positive")):
-            object.__setattr__(self, name, _four(name, getattr(self, name),
-                                                 positive=kind == "positive",
-                                                 nonnegative=kind == "nonnegative"))
+            object.__setattr__(self, name, as_vector(name, getattr(self, name), JOINT_NAMES,
+                                                     positive=kind == "positive",
+                                                     nonnegative=kind == "nonnegative"))
         if self.quill_mass + self.reflected_inertias[2] <= 0:
             raise ValueError("the quill needs a mass or a rotor inertia, else M33 = 0")
+        a, b, c = self.arm_constants
+        jr, i4 = self.reflected_inertias, self.wrist_inertia
+        object.__setattr__(self, "_k", _Constants(
+            a + b + i4 + jr[0], b + i4, b + i4 + jr[1], self.quill_mass + jr[2], i4 + jr[3], i4, c,
+            self.quill_mass * self.gravity, self.viscous, self.coulomb,
+            tuple(1.0 / v for v in self.friction_velocity), self.torque_limits))
 
     # ------------------------------------------------------------------ constants
     @property
@@ -235,14 +276,12 @@ class ScaraDynamics:
 
     def nominal_inertias(self) -> np.ndarray:
         """The largest diagonal inertia of each joint over the elbow's range (for tuning)."""
-        a, b, c = self.arm_constants
-        jr, i4 = self.reflected_inertias, self.wrist_inertia
         lo, hi = self.robot.joint_limits[1]
         cmax = 1.0 if lo <= 0.0 <= hi else max(math.cos(lo), math.cos(hi))
-        return np.array([a + b + 2 * c * cmax + i4 + jr[0], b + i4 + jr[1],
-                         self.quill_mass + jr[2], i4 + jr[3]])
+        m11, _, m22, m33, m44, _ = _inertia(self._k, cmax)
+        return np.array([m11, m22, m33, m44])
 
-    # ------------------------------------------------------------------ the model (vectorised)
+    # ------------------------------------------------------------------ the model (arrays)
     def _q(self, name: str, q: ArrayLike) -> np.ndarray:
         q = as_finite_array(name, q)
         if q.shape[-1:] != (4,):
@@ -253,36 +292,32 @@ class ScaraDynamics:
     def mass_matrix(self, q: ArrayLike) -> np.ndarray:
         """Inertia matrix ``M(q)``, shape ``(..., 4, 4)``, symmetric positive definite."""
         q = self._q("q", q)
-        a, b, c = self.arm_constants
-        jr, i4 = self.reflected_inertias, self.wrist_inertia
-        c2 = np.cos(q[..., 1])
+        m11, m12, m22, m33, m44, i4 = _inertia(self._k, np.cos(q[..., 1]))
         M = np.zeros(q.shape[:-1] + (4, 4))
-        M[..., 0, 0] = a + b + 2 * c * c2 + i4 + jr[0]
-        M[..., 0, 1] = M[..., 1, 0] = b + c * c2 + i4
-        M[..., 1, 1] = b + i4 + jr[1]
-        M[..., 2, 2] = self.quill_mass + jr[2]
-        M[..., 3, 3] = i4 + jr[3]
+        M[..., 0, 0] = m11
+        M[..., 0, 1] = M[..., 1, 0] = m12
+        M[..., 1, 1] = m22
+        M[..., 2, 2] = m33
+        M[..., 3, 3] = m44
         M[..., 0, 3] = M[..., 3, 0] = M[..., 1, 3] = M[..., 3, 1] = i4
         return M
 
     def coriolis(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """Coriolis and centrifugal torques ``C(q, q̇) q̇``, shape ``(..., 4)``."""
         q, qd = self._q("q", q), self._q("qd", qd)
-        h = self.arm_constants[2] * np.sin(q[..., 1])
         out = np.zeros(_broadcast("q", q, "qd", qd))
-        out[..., 0] = -h * (2 * qd[..., 0] * qd[..., 1] + qd[..., 1] ** 2)
-        out[..., 1] = h * qd[..., 0] ** 2
+        out[..., 0], out[..., 1] = _coriolis(self._k, np.sin(q[..., 1]), qd[..., 0], qd[..., 1])
         return out
 
     def gravity_torque(self, q: ArrayLike | None = None) -> np.ndarray:
         """Gravity torques ``g`` (only the quill feels gravity), shape ``(4,)``."""
-        return np.array([0.0, 0.0, self.quill_mass * self.gravity, 0.0])
+        return np.array([0.0, 0.0, self._k.weight, 0.0])
 
     def friction(self, qd: ArrayLike) -> np.ndarray:
         """Motor and gear friction ``b q̇ + F tanh(q̇ / v)``, shape ``(..., 4)``."""
         qd = self._q("qd", qd)
-        b, F, v = (np.array(x) for x in (self.viscous, self.coulomb, self.friction_velocity))
-        return b * qd + F * np.tanh(qd / v)
+        return np.stack(np.broadcast_arrays(*_friction(self._k, *np.moveaxis(qd, -1, 0),
+                                                       np.tanh)), axis=-1)
 
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> np.ndarray:
         """Torques ``τ = M q̈ + C q̇ + g + f`` that produce ``qdd``, shape ``(..., 4)``."""
@@ -299,24 +334,20 @@ class ScaraDynamics:
         ``blocked`` joints are held (their acceleration is 0 and the rest
         solve the reduced system).  Torques are used as given (no
         saturation; :class:`ScaraSimulator` applies the drives' limits).
+        The system is solved densely (:func:`numpy.linalg.solve`); the
+        simulator's loop solves the same ``M`` in closed form, and the tests
+        compare the two.
         """
         q, qd, tau = self._q("q", q), self._q("qd", qd), self._q("tau", tau)
         if q.shape != (4,) or qd.shape != (4,) or tau.shape != (4,):
             raise ValueError("`forward_dynamics` takes one state: q, qd and tau of shape (4,)")
         if isinstance(blocked, (int, np.integer)):
             blocked = (blocked,)
-        try:
-            held = {_joint_index(f"blocked[{i}]", j) for i, j in enumerate(blocked)}
-        except TypeError:
-            raise ValueError(f"`blocked` must be a sequence of joint indices 0..3, "
-                             f"got {blocked!r}") from None
+        if not hasattr(blocked, "__iter__"):
+            blocked = (blocked,)                # named as `blocked[0]` below
+        held = {_joint_index(f"blocked[{i}]", j) for i, j in enumerate(blocked)}
         rhs = tau - self.coriolis(q, qd) - self.gravity_torque() - self.friction(qd)
-        free = [j for j in range(4) if j not in held]
-        out = np.zeros(4)
-        if free:
-            M = self.mass_matrix(q)
-            out[free] = np.linalg.solve(M[np.ix_(free, free)], rhs[free])
-        return out
+        return np.array(_solve_reduced(_inertia(self._k, math.cos(q[1])), rhs, sorted(held)))
 
     def kinetic_energy(self, q: ArrayLike, qd: ArrayLike) -> np.ndarray:
         """``½ q̇ᵀ M q̇``, shape ``(...)``."""
@@ -338,15 +369,12 @@ class ScaraDynamics:
         """
         dt = as_scalar("dt", dt, positive=True, unit="s")
         safety = as_scalar("safety", safety, positive=True)
-        a, b, c = self.arm_constants
-        jr, i4 = self.reflected_inertias, self.wrist_inertia
         # Smallest effective inertia per joint: the inverse of the largest (M⁻¹)_jj.
-        lo, hi = self.robot.joint_limits[1]
-        worst = 0.0
-        for t2 in np.linspace(lo, hi, 25):
-            minv = np.diag(np.linalg.inv(self.mass_matrix(np.array([0.0, t2, 0.0, 0.0]))))
-            k = np.array(self.viscous) + np.array(self.coulomb) / np.array(self.friction_velocity)
-            worst = max(worst, float(np.max(k * minv)))
+        q = np.zeros((25, 4))
+        q[:, 1] = np.linspace(*self.robot.joint_limits[1], 25)
+        minv = np.diagonal(np.linalg.inv(self.mass_matrix(q)), axis1=-2, axis2=-1)
+        k = np.array(self.viscous) + np.array(self.coulomb) / np.array(self.friction_velocity)
+        worst = float(np.max(k * minv))
         return max(1, int(math.ceil(dt * worst / safety)))
 
     def simulator(self, q0: ArrayLike | None = None, qd0: ArrayLike | None = None,
@@ -386,9 +414,11 @@ class ScaraSimulator:
 
     Notes
     -----
-    The state is kept in plain Python floats and the 3×3 coupled block
-    (θ1, θ2, θ4) is solved in closed form: at 4 joints, per-step numpy
-    calls would cost more than the arithmetic.
+    The state is kept in plain Python floats.  The model's terms are the
+    same functions the array API of :class:`ScaraDynamics` uses, called on
+    floats; only the solve differs: the 3×3 coupled block (θ1, θ2, θ4) is
+    solved here in closed form (at 4 joints, per-step numpy calls would cost
+    more than the arithmetic), and densely with blocked joints.
     """
 
     __slots__ = ("dynamics", "dt", "substeps", "q", "qd", "t", "steps", "saturated", "applied",
@@ -397,32 +427,19 @@ class ScaraSimulator:
     def __init__(self, dynamics: ScaraDynamics, q0: ArrayLike | None = None,
                  qd0: ArrayLike | None = None, dt: float = 1e-3,
                  substeps: int | None = None) -> None:
-        if not isinstance(dynamics, ScaraDynamics):
-            raise ValueError(f"`dynamics` must be a ScaraDynamics, got {type(dynamics).__name__}")
-        self.dynamics = dynamics
+        self.dynamics = as_instance("dynamics", dynamics, ScaraDynamics)
         self.dt = as_scalar("dt", dt, positive=True, unit="s")
-        if substeps is None:
-            substeps = dynamics.stable_substeps(self.dt)
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) \
-                or substeps < 1:
-            raise ValueError(f"`substeps` must be a positive integer, got {substeps!r}")
-        self.substeps = int(substeps)
-        q0 = np.zeros(4) if q0 is None else _four("q0", q0)
-        qd0 = np.zeros(4) if qd0 is None else _four("qd0", qd0)
-        self.q = [float(x) for x in q0]
-        self.qd = [float(x) for x in qd0]
+        self.substeps = as_integer("substeps", dynamics.stable_substeps(self.dt)
+                                   if substeps is None else substeps, low=1)
+        self.q = [0.0] * 4 if q0 is None else list(as_vector("q0", q0, JOINT_NAMES))
+        self.qd = [0.0] * 4 if qd0 is None else list(as_vector("qd0", qd0, JOINT_NAMES))
         self.t = 0.0
         self.steps = 0
         self.saturated = [False] * 4
         self.applied = [0.0] * 4
         self._blocked: set[int] = set()
         self._held: dict[int, float] = {}
-        a, b, c = dynamics.arm_constants
-        jr, i4 = dynamics.reflected_inertias, dynamics.wrist_inertia
-        self._k = (a + b + i4 + jr[0], b + i4, b + i4 + jr[1], i4 + jr[3], i4, c,
-                   dynamics.quill_mass + jr[2], dynamics.quill_mass * dynamics.gravity,
-                   dynamics.viscous, dynamics.coulomb,
-                   tuple(1.0 / v for v in dynamics.friction_velocity), dynamics.torque_limits)
+        self._k = dynamics._k
 
     # ------------------------------------------------------------------ faults and brakes
     @property
@@ -451,47 +468,34 @@ class ScaraSimulator:
     # ------------------------------------------------------------------ one period
     def accelerations(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike) -> list[float]:
         """``q̈`` for the given state and (already saturated) torques, blocks respected."""
-        return self._accelerations(_four("q", q), _four("qd", qd), _four("tau", tau))
+        return self._accelerations(as_vector("q", q, JOINT_NAMES),
+                                   as_vector("qd", qd, JOINT_NAMES),
+                                   as_vector("tau", tau, JOINT_NAMES))
 
     def _accelerations(self, q: Sequence[float], qd: Sequence[float],
                        tau: Sequence[float]) -> list[float]:
-        # The unchecked hot path of step(): plain floats in, plain floats out.
-        (k11, k12, k22, k44, i4, c, m33, grav, visc, coul, inv_v, _) = self._k
-        c2, s2 = math.cos(q[1]), math.sin(q[1])
+        # The unchecked hot path: plain floats in, plain floats out, the model's own terms.
+        k = self._k
         v0, v1, v2, v3 = qd
-        f0 = tau[0] - visc[0] * v0 - coul[0] * math.tanh(v0 * inv_v[0])
-        f1 = tau[1] - visc[1] * v1 - coul[1] * math.tanh(v1 * inv_v[1])
-        f2 = tau[2] - visc[2] * v2 - coul[2] * math.tanh(v2 * inv_v[2]) - grav
-        f3 = tau[3] - visc[3] * v3 - coul[3] * math.tanh(v3 * inv_v[3])
-        h = c * s2
-        f0 += h * (2.0 * v0 * v1 + v1 * v1)          # minus (C q̇)_1
-        f1 -= h * v0 * v0                            # minus (C q̇)_2
+        m = _inertia(k, math.cos(q[1]))
+        cq0, cq1 = _coriolis(k, math.sin(q[1]), v0, v1)
+        f0, f1, f2, f3 = _friction(k, v0, v1, v2, v3, math.tanh)
+        r0 = tau[0] - cq0 - f0                       # τ - C q̇ - g - f
+        r1 = tau[1] - cq1 - f1
+        r2 = tau[2] - k.weight - f2
+        r3 = tau[3] - f3
         if self._blocked:
-            return self._constrained(c2, c, (f0, f1, f2, f3))
-        # Symmetric 3×3 block [[p, r, s], [r, u, s], [s, s, w]] for (θ1, θ2, θ4),
-        # solved by its cofactors.
-        p, r, u, w, s = k11 + 2.0 * c * c2, k12 + c * c2, k22, k44, i4
+            return _solve_reduced(m, (r0, r1, r2, r3), self._blocked)
+        # The symmetric 3×3 block [[p, r, s], [r, u, s], [s, s, w]] of (θ1, θ2, θ4) by its
+        # cofactors; d3 is decoupled.
+        p, r, u, m33, w, s = m
         c00, c01, c02 = u * w - s * s, s * s - r * w, s * (r - u)
         c11, c12, c22 = p * w - s * s, s * (r - p), p * u - r * r
         det = p * c00 + r * c01 + s * c02
-        return [(c00 * f0 + c01 * f1 + c02 * f3) / det,
-                (c01 * f0 + c11 * f1 + c12 * f3) / det,
-                f2 / m33,
-                (c02 * f0 + c12 * f1 + c22 * f3) / det]
-
-    def _constrained(self, c2: float, c: float, rhs) -> list[float]:
-        free = [j for j in range(4) if j not in self._blocked]
-        out = [0.0] * 4
-        if free:
-            (k11, k12, k22, k44, i4, _, m33, *_rest) = self._k
-            M = np.array([[k11 + 2 * c * c2, k12 + c * c2, 0.0, i4],
-                          [k12 + c * c2, k22, 0.0, i4],
-                          [0.0, 0.0, m33, 0.0],
-                          [i4, i4, 0.0, k44]])
-            sol = np.linalg.solve(M[np.ix_(free, free)], np.asarray(rhs)[free])
-            for j, a in zip(free, sol.tolist()):
-                out[j] = a
-        return out
+        return [(c00 * r0 + c01 * r1 + c02 * r3) / det,
+                (c01 * r0 + c11 * r1 + c12 * r3) / det,
+                r2 / m33,
+                (c02 * r0 + c12 * r1 + c22 * r3) / det]
 
     def step(self, tau: ArrayLike) -> None:
         """Advance one period ``dt`` with the torques ``tau`` held (zero-order hold).
@@ -504,12 +508,18 @@ class ScaraSimulator:
         ValueError
             ``tau`` is not 4 finite numbers (N·m for θ1, θ2, θ4; N for d3).
         """
-        self._step(_four("tau", tau))
+        self.step_unchecked(as_vector("tau", tau, JOINT_NAMES))
 
-    def _step(self, tau: Sequence[float]) -> None:
-        # The 1 ms loop's own entry: the controller's torques are 4 floats by
-        # construction, so the per-tick cost stays free of input checks.
-        lim = self._k[11]
+    def step_unchecked(self, tau: Sequence[float]) -> None:
+        """:meth:`step` without the check of ``tau``: the 1 kHz control loop's entry.
+
+        The controller's torques are 4 finite Python floats by construction,
+        so its loop skips the per-tick check that :meth:`step` makes.  The
+        caller guarantees ``tau``: a sequence of exactly 4 finite floats.
+        Anything else gives wrong motion or an ``IndexError``/``TypeError``
+        from inside; use :meth:`step` for any other input.
+        """
+        lim = self._k.limits
         t = self.applied = [0.0] * 4
         sat = self.saturated
         for j in range(4):
