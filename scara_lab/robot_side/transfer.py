@@ -11,13 +11,19 @@ coefficient file before it runs it.  Here both ends use :mod:`tftpy`:
   transfer is complete, so a failed download leaves no partial file.
 
 Every failure of :func:`fetch` (no answer, missing file, refused request,
-stopped server) raises one :class:`TransferError` that names the host, the
-port, the file and the cause.
+stopped server, a malformed answer) raises one :class:`TransferError` that
+names the host, the port, the file and the cause.
 
 The server is deliberately strict: it serves regular files inside its
 folder only (no ``..``, no absolute paths elsewhere, no symbolic link that
-leads out of the folder, no directories) and refuses uploads.  The course
-uses it on the loopback interface (``127.0.0.1``) only.
+leads out of the folder, no directories, no trailing ``/``) and refuses
+uploads.  It survives hostile traffic: every datagram on its port is checked
+before tftpy parses it, a malformed one is answered with a TFTP error packet
+(or dropped, for an error packet) and logged, never fatal; at most
+``max_sessions`` transfers run at once, each given up after ``retries``
+timeouts without progress, and each transfer's socket and file are closed
+when it ends.  The course uses it on the loopback interface (``127.0.0.1``)
+only.
 
 Examples
 --------
@@ -37,28 +43,47 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import selectors
 import socket
 import stat
+import struct
 import tempfile
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO, Iterator
 
-import numpy as np
 import tftpy
+from tftpy.TftpContexts import TftpContextServer
+from tftpy.TftpPacketTypes import TftpPacketRRQ
+from tftpy.TftpShared import TftpException, TftpTimeoutExpectACK
 
-from .._validate import as_scalar
+from .._validate import as_integer, as_path, as_scalar, as_text
 
-__all__ = ["TransferError", "TftpService", "serve", "fetch", "parse_address"]
+__all__ = ["TransferError", "TftpServerError", "TftpService", "serve", "fetch",
+           "parse_address", "MAX_SESSIONS"]
 
 # tftpy reports every refused request at ERROR level; without a handler of
 # its own Python would print those on stderr in the middle of a lesson.
-# An application that configures logging still sees them.
+# An application that configures logging still sees them, and ours.
 logging.getLogger("tftpy").addHandler(logging.NullHandler())
+log = logging.getLogger(__name__)
+log.addHandler(logging.NullHandler())
 
 BLOCK_SIZE = 512          # RFC 1350's data block; tftpy's default
 DEFAULT_PORT = 69         # RFC 1350's well-known port
+#: Transfers a server runs at once by default; each holds a socket and an open file.
+MAX_SESSIONS = 32
+#: The largest ``max_sessions`` (two descriptors each: far below the usual 1024).
+MAX_SESSIONS_LIMIT = 256
+MAX_REQUEST = 512         # RFC 2347: a request packet is at most 512 bytes
+MIN_BLKSIZE, MAX_BLKSIZE = 8, 65464   # RFC 2348 (65464 + 4 header bytes fit one datagram)
+MAX_TIMEOUT = 3600.0      # s; tftpy adds a timeout to the clock, an absurd one overflows time_t
+MAX_RETRIES = 100
+
+# RFC 1350's error codes that the server sends.
+_NOT_DEFINED, _NOT_FOUND, _ACCESS, _ILLEGAL, _UNKNOWN_TID, _OPTIONS = 0, 1, 2, 4, 5, 8
 
 
 class TransferError(OSError):
@@ -85,6 +110,10 @@ class TransferError(OSError):
         return (type(self), (self.host, self.port, self.filename, self.cause))
 
 
+class TftpServerError(OSError):
+    """The TFTP server stopped by itself while its ``with`` block ran (raised at its end)."""
+
+
 @dataclass
 class TftpService:
     """A running TFTP server (what :func:`serve` yields).
@@ -97,12 +126,15 @@ class TftpService:
         The address it listens on.
     port : int
         The UDP port it listens on (the real one when ``port=0`` was asked).
+    max_sessions : int
+        How many transfers it runs at once; more requests are refused as busy.
     """
 
     folder: Path
     host: str
     port: int
-    _server: tftpy.TftpServer = field(repr=False)
+    max_sessions: int
+    _server: "_Server" = field(repr=False)
     _thread: threading.Thread = field(repr=False)
 
     def url(self, filename: str) -> str:
@@ -111,8 +143,20 @@ class TftpService:
 
     @property
     def running(self) -> bool:
-        """Whether the server thread is still answering."""
-        return self._thread.is_alive()
+        """Whether the server answers requests (alive, not stopping, not failed)."""
+        return (self._thread.is_alive() and not self._server.stopping
+                and self._server.failure is None)
+
+    @property
+    def failure(self) -> BaseException | None:
+        """What stopped the server by itself, or None (a stopped or running server)."""
+        return self._server.failure
+
+    @property
+    def stats(self) -> dict[str, int]:
+        """Counts so far: ``active`` transfers, ``served`` files, ``refused`` datagrams,
+        transfers ``timed_out`` (the client went silent) and ``aborted`` (an error)."""
+        return {"active": len(self._server.sessions), **self._server.counts}
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop taking requests, let running transfers end, and join the thread.
@@ -122,70 +166,379 @@ class TftpService:
         if not self._thread.is_alive():
             return
         self._server.stop(now=False)
-        _wake(self.host, self.port)
         self._thread.join(timeout)
         if self._thread.is_alive():
             self._server.stop(now=True)
-            _wake(self.host, self.port)
             self._thread.join(timeout)
-
-
-def _wake(host: str, port: int) -> None:
-    """Send one stray datagram so the server's ``select`` returns now.
-
-    A stopping tftpy server discards traffic on its main port, so this only
-    shortens the wait for its next loop (otherwise up to its timeout).
-    """
-    with contextlib.suppress(OSError), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.sendto(b"\0", (host, port))
 
 
 def _check_common(host: object, port: object, lowest_port: int, timeout: object,
                   retries: object) -> tuple[str, int, float, int]:
     """The arguments :func:`serve` and :func:`fetch` share, checked and named."""
-    if not isinstance(host, str) or not host:
-        raise ValueError(f"`host` must be a non-empty string (an address such as "
-                         f"'127.0.0.1' or a host name), got {host!r}")
-    if isinstance(port, (bool, np.bool_)) or not isinstance(port, (int, np.integer)) \
-            or not lowest_port <= port <= 65535:
-        any_port = " (0: any free port)" if lowest_port == 0 else ""
-        raise ValueError(f"`port` must be an integer in {lowest_port}..65535{any_port}, "
-                         f"got {port!r}")
-    timeout = as_scalar("timeout", timeout, positive=True, unit="s")
-    if isinstance(retries, (bool, np.bool_)) or not isinstance(retries, (int, np.integer)) \
-            or retries < 1:
-        raise ValueError(f"`retries` must be a positive integer, got {retries!r}")
-    return host, int(port), timeout, int(retries)
+    host = as_text("host", host, "an address such as '127.0.0.1' or a host name")
+    any_port = " (0: any free port)" if lowest_port == 0 else ""
+    port = as_integer("port", port, low=lowest_port, high=65535,
+                      what=f"an integer in {lowest_port}..65535{any_port}")
+    timeout = as_scalar("timeout", timeout, positive=True, unit="s", high=MAX_TIMEOUT)
+    retries = as_integer("retries", retries, low=1, high=MAX_RETRIES,
+                         what=f"a positive integer (at most {MAX_RETRIES})")
+    return host, port, timeout, retries
 
 
-def _as_path(name: str, value: object) -> Path:
-    if not isinstance(value, (str, os.PathLike)) or not str(value):
-        raise ValueError(f"`{name}` must be a path (str or os.PathLike), got {value!r}")
-    return Path(value)
+# ---------------------------------------------------------------------- the server's checks
+class _Refusal(Exception):
+    """A datagram the server does not serve: the TFTP error to answer (code None: drop it)."""
+
+    def __init__(self, code: int | None, message: str) -> None:
+        super().__init__(message)
+        self.code, self.message = code, message
 
 
-def _resolve_inside(folder: Path, requested: str) -> Path | None:
-    """The regular file ``requested`` names inside ``folder``, or None.
+def _digits(value: str, lo: int, hi: int | None = None) -> int | None:
+    """``value`` as a whole number within ``lo..hi`` (hi None: clamp nothing), or None."""
+    if not (value.isascii() and value.isdigit()) or len(value) > 12:
+        return None
+    n = int(value)
+    return n if n >= lo and (hi is None or n <= hi) else None
 
-    TFTP names are relative to the server's root; a leading ``/`` is
-    dropped as most servers do.  The name is resolved with symbolic links
-    followed, and must still lie inside the (resolved) folder.
+
+def _parse_request(data: bytes) -> tuple[str, dict[str, object]]:
+    """The file name and the options for tftpy of a request on the server's port.
+
+    Every check tftpy's own parser lacks is made here, so tftpy only ever
+    sees a read request it can handle: ASCII, NUL-terminated strings, a known
+    mode, option pairs without duplicates and with values in range.
+
+    Raises
+    ------
+    _Refusal
+        With the TFTP error code and message to answer.
+    """
+    if len(data) < 2:
+        raise _Refusal(_ILLEGAL, f"a {len(data)}-byte datagram is not a TFTP packet")
+    opcode = int.from_bytes(data[:2], "big")
+    if opcode == 5:
+        raise _Refusal(None, "an error packet on the server's port (not answered: RFC 1350)")
+    if opcode == 2:
+        raise _Refusal(_ACCESS, "this server is read-only: uploads are refused")
+    if opcode != 1:
+        raise _Refusal(_ILLEGAL, f"opcode {opcode} on the server's port: a transfer starts "
+                                 f"with a read request (opcode 1)")
+    if len(data) > MAX_REQUEST:
+        raise _Refusal(_ILLEGAL, f"a request of {len(data)} bytes (at most {MAX_REQUEST}, "
+                                 f"RFC 2347)")
+    if not data.endswith(b"\0"):
+        raise _Refusal(_ILLEGAL, "the request does not end with a NUL byte")
+    try:
+        name, mode, *opts = data[2:-1].decode("ascii").split("\0")
+    except UnicodeDecodeError:
+        raise _Refusal(_ILLEGAL, "the request holds bytes that are not ASCII "
+                                 "(RFC 1350: netascii strings)") from None
+    except ValueError:
+        raise _Refusal(_ILLEGAL, "the request names no transfer mode") from None
+    if not all(text.isprintable() for text in (name, mode, *opts)):
+        raise _Refusal(_ILLEGAL, "the request holds control characters")
+    if not name:
+        raise _Refusal(_NOT_FOUND, "the request names no file")
+    if mode.lower() not in ("octet", "netascii"):
+        raise _Refusal(_ILLEGAL, f"transfer mode {mode!r}: this server sends octet (a "
+                                 f"netascii request gets the same bytes)")
+    if len(opts) % 2:
+        raise _Refusal(_OPTIONS, f"option {opts[-1]!r} has no value")
+    options: dict[str, object] = {}
+    seen: set[str] = set()
+    for key, value in zip(opts[::2], opts[1::2]):
+        k = key.lower()                   # RFC 2347: option names are case-insensitive
+        if not k or k in seen:
+            raise _Refusal(_OPTIONS, f"option {key!r} is empty or appears twice")
+        seen.add(k)
+        if k == "blksize":
+            n = _digits(value, MIN_BLKSIZE)
+            if n is None:
+                raise _Refusal(_OPTIONS, f"blksize {value!r}: a whole number of bytes from "
+                                         f"{MIN_BLKSIZE} (RFC 2348)")
+            options["blksize"] = min(n, MAX_BLKSIZE)    # a larger wish gets the largest block
+        elif k == "tsize":
+            if _digits(value, 0) is None:
+                raise _Refusal(_OPTIONS, f"tsize {value!r}: a whole number (RFC 2349)")
+            options["tsize"] = "0"        # tftpy answers with the file's size
+        elif k == "timeout":
+            if _digits(value, 1, 255) is None:
+                raise _Refusal(_OPTIONS, f"timeout {value!r}: 1..255 s (RFC 2349)")
+            # Not negotiated: the server keeps its own timeout (RFC 2347 lets it ignore one).
+        # Any other option is ignored, as RFC 2347 asks.
+    return name, options
+
+
+def _open_inside(folder: Path, requested: str) -> BinaryIO | None:
+    """The regular file ``requested`` names inside ``folder``, opened for reading, or None.
+
+    TFTP names are relative to the server's root; a leading ``/`` is dropped
+    as most servers do.  Empty, ``.`` and ``..`` components are refused (so is
+    a trailing ``/``: ``small.txt/`` is not the file ``small.txt``); the name
+    is resolved with symbolic links followed and must still lie inside the
+    (resolved) folder; the file is opened without following a last link and
+    without blocking (a FIFO would hang the server) and must be regular.
     """
     name = requested.replace("\\", "/").lstrip("/")
-    if not name or "\0" in name:
+    parts = name.split("/")
+    if not name or any(part in ("", ".", "..") for part in parts):
         return None
     try:
-        path = (folder / name).resolve(strict=True)
-    except (OSError, RuntimeError):          # missing, loop of links, bad name
+        path = folder.joinpath(*parts).resolve(strict=True)
+    except (OSError, RuntimeError, ValueError):       # missing, loop of links, bad name
         return None
     if path != folder and folder not in path.parents:
         return None
     try:
-        if not stat.S_ISREG(path.stat().st_mode):
-            return None
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW | os.O_CLOEXEC)
     except OSError:
         return None
-    return path
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            return None
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _read_session_problem(data: bytes) -> str | None:
+    """Why a datagram from the client of a download is not an ACK or ERROR tftpy can parse."""
+    if len(data) < 4:
+        return f"a {len(data)}-byte packet (an ACK has 4 bytes)"
+    opcode = int.from_bytes(data[:2], "big")
+    if opcode == 4:
+        return None if len(data) == 4 else f"an ACK of {len(data)} bytes (RFC 1350: 4)"
+    if opcode == 5:
+        return None
+    return f"opcode {opcode} during a download (the client sends ACKs, or an ERROR)"
+
+
+def _error_packet(code: int, message: str) -> bytes:
+    return struct.pack("!HH", 5, code) + message.encode("ascii", "replace")[:400] + b"\0"
+
+
+# ---------------------------------------------------------------------- the server
+@dataclass
+class _Session:
+    """One download: tftpy's context (its socket, file and state) and our clock on it."""
+
+    ctx: TftpContextServer
+    client: tuple[str, int]
+    last: float                  # monotonic time of the last progress or resend
+    tries: int = 0               # timeouts in a row without progress
+
+
+class _Server:
+    """The listen loop: tftpy's per-transfer state machine, driven by our checked loop.
+
+    tftpy's own ``TftpServer.listen`` lets any exception of its packet parser
+    (``ValueError``, ``UnicodeDecodeError``, ``struct.error``) or of a send end
+    the loop, keeps every session until it times out and ``select()``\\ s on all
+    of them (which fails beyond 1024 descriptors).  Here each datagram is
+    checked before tftpy parses it and handled in its own ``try``; the number
+    of sessions is bounded; and the loop waits on a :mod:`selectors` selector.
+    """
+
+    def __init__(self, folder: Path, host: str, port: int, timeout: float, retries: int,
+                 max_sessions: int, private_root: str) -> None:
+        self.folder, self.host, self.timeout, self.retries = folder, host, timeout, retries
+        self.max_sessions, self.private_root = max_sessions, private_root
+        self.sessions: dict[tuple[str, int], _Session] = {}
+        self.counts = {"served": 0, "refused": 0, "timed_out": 0, "aborted": 0}
+        self.failure: BaseException | None = None
+        self.stopping = False
+        self._now = False
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, port))
+        except OSError as exc:
+            self.sock.close()
+            raise OSError(exc.errno, f"cannot start a TFTP server on {host}:{port}: "
+                                     f"{exc.strerror or exc}") from exc
+        self.sock.setblocking(False)
+        self.port = self.sock.getsockname()[1]
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._wake_w.setblocking(False)
+        self.selector = selectors.DefaultSelector()
+        self.selector.register(self.sock, selectors.EVENT_READ, None)
+        self.selector.register(self._wake_r, selectors.EVENT_READ, "wake")
+
+    # -- the loop ------------------------------------------------------------
+    def serve(self) -> None:
+        """The server thread: run until stopped; any failure of the loop itself is kept."""
+        try:
+            while not self._now and not (self.stopping and not self.sessions):
+                wait = min([s.last + self.timeout for s in self.sessions.values()],
+                           default=time.monotonic() + 1.0) - time.monotonic()
+                for key, _ in self.selector.select(min(max(wait, 0.0), 1.0)):
+                    if key.data is None:
+                        self._drain()
+                    elif key.data == "wake":
+                        with contextlib.suppress(OSError):
+                            self._wake_r.recv(64)
+                    else:
+                        self._on_session(key.data)
+                self._expire(time.monotonic())
+        except BaseException as exc:          # kept for the with block, which raises it
+            self.failure = exc
+            log.error("TFTP server on %s:%d stopped: %r", self.host, self.port, exc)
+        finally:
+            self._close()
+
+    def stop(self, now: bool) -> None:
+        """Ask the loop to stop (``now``: drop running transfers) and wake it."""
+        self.stopping = True
+        self._now = self._now or now
+        with contextlib.suppress(OSError):
+            self._wake_w.send(b"\0")
+
+    def _close(self) -> None:
+        for session in list(self.sessions.values()):
+            self._end(session, "the server stopped", count=None)
+        for sock in (self.sock, self._wake_r, self._wake_w):
+            with contextlib.suppress(Exception):
+                self.selector.unregister(sock)
+            sock.close()
+        self.selector.close()
+
+    # -- requests on the server's port ----------------------------------------
+    def _drain(self) -> None:
+        for _ in range(64):                   # a burst, then the sessions get their turn
+            try:
+                data, client = self.sock.recvfrom(65536)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as exc:            # e.g. an ICMP error reported on the socket
+                log.warning("TFTP %s:%d: receive failed: %s", self.host, self.port, exc)
+                return
+            try:
+                self._on_request(data, client)
+            except Exception as exc:          # never fatal: log it, tell the client
+                log.exception("TFTP %s:%d: request from %s:%d failed", self.host, self.port,
+                              *client)
+                self._refuse(self.sock, client, _NOT_DEFINED, f"server error: {exc}")
+
+    def _refuse(self, sock: socket.socket, client: tuple[str, int], code: int | None,
+                message: str) -> None:
+        self.counts["refused"] += 1
+        log.warning("TFTP %s:%d: refused a datagram from %s:%d: %s", self.host, self.port,
+                    client[0], client[1], message)
+        if code is not None:
+            with contextlib.suppress(OSError):
+                sock.sendto(_error_packet(code, message), client)
+
+    def _on_request(self, data: bytes, client: tuple[str, int]) -> None:
+        try:
+            name, options = _parse_request(data)
+        except _Refusal as r:
+            return self._refuse(self.sock, client, r.code, r.message)
+        if client in self.sessions:           # a client's resent request: its transfer answers
+            log.info("TFTP %s:%d: repeated request from %s:%d ignored", self.host, self.port,
+                     *client)
+            return None
+        if self.stopping:
+            return self._refuse(self.sock, client, _NOT_DEFINED, "the server is stopping")
+        if len(self.sessions) >= self.max_sessions:
+            return self._refuse(self.sock, client, _NOT_DEFINED,
+                                f"server busy: {len(self.sessions)} transfers running "
+                                f"(at most {self.max_sessions}); try again later")
+        fileobj = _open_inside(self.folder, name)
+        if fileobj is None:
+            return self._refuse(self.sock, client, _NOT_FOUND,
+                                f"file not found: {name!r} (or not a file inside the folder "
+                                f"served)")
+        ctx = None
+        try:
+            ctx = TftpContextServer(client[0], client[1], self.timeout, self.private_root,
+                                    dyn_file_func=lambda *args, **kwargs: fileobj,
+                                    upload_open=None, retries=self.retries)
+            ctx.sock.bind((self.host, 0))     # the transfer's socket on our address only
+            ctx.sock.setblocking(False)
+            pkt = TftpPacketRRQ()
+            pkt.filename, pkt.mode, pkt.options = "/".join(
+                p for p in name.replace("\\", "/").split("/") if p), "octet", options
+            ctx.metrics.start_time = ctx.last_update = time.time()
+            ctx.state = ctx.state.handle(pkt, client[0], client[1])   # sends OACK or block 1
+        except BaseException:
+            if ctx is not None:
+                ctx.end()                     # its socket and the file
+            fileobj.close()
+            raise
+        session = _Session(ctx, client, time.monotonic())
+        self.sessions[client] = session
+        self.selector.register(ctx.sock, selectors.EVENT_READ, session)
+        log.info("TFTP %s:%d: sending %r to %s:%d", self.host, self.port, name, *client)
+        return None
+
+    # -- a transfer's own socket ------------------------------------------------
+    def _on_session(self, session: _Session) -> None:
+        ctx = session.ctx
+        try:
+            data, peer = ctx.sock.recvfrom(65536)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError as exc:
+            return self._end(session, f"receive failed: {exc}")
+        if peer != (ctx.address, ctx.tidport):
+            # RFC 1350: a packet from another transfer ID gets an error; the transfer goes on.
+            return self._refuse(ctx.sock, peer, _UNKNOWN_TID, "unknown transfer ID")
+        problem = _read_session_problem(data)
+        if problem is not None:
+            self._refuse(ctx.sock, peer, _ILLEGAL, problem)
+            return self._end(session, problem, count="aborted")
+        block = ctx.next_block
+        try:
+            ctx.state = ctx.state.handle(ctx.factory.parse(data), *peer)
+        except TftpTimeoutExpectACK:          # the client repeats an old ACK: resend now
+            session.last = -float("inf")
+            return None
+        except TftpException as exc:          # the client's ERROR, too many duplicates...
+            return self._end(session, str(exc), count="aborted")
+        except Exception as exc:              # never fatal: a bug or an OS error on a send
+            log.exception("TFTP %s:%d: transfer to %s:%d failed", self.host, self.port, *peer)
+            self._refuse(ctx.sock, peer, _NOT_DEFINED, f"server error: {exc}")
+            return self._end(session, repr(exc), count="aborted")
+        if ctx.state is None:
+            return self._end(session, "complete", count="served")
+        if ctx.next_block != block:           # progress: the clock and the tries start again
+            session.last, session.tries = time.monotonic(), 0
+        return None
+
+    def _expire(self, now: float) -> None:
+        for session in list(self.sessions.values()):
+            if now - session.last < self.timeout:
+                continue
+            session.tries += 1
+            if session.tries >= self.retries:
+                self._end(session, f"no answer after {session.tries} timeouts of "
+                                   f"{self.timeout:g} s", count="timed_out")
+                continue
+            try:
+                session.ctx.state.resendLast()
+                session.last = now
+            except Exception as exc:
+                self._end(session, f"resend failed: {exc}", count="aborted")
+
+    def _end(self, session: _Session, why: str, count: str | None = "aborted") -> None:
+        """Close the transfer's socket and file (always), count it and log why."""
+        self.sessions.pop(session.client, None)
+        with contextlib.suppress(Exception):
+            self.selector.unregister(session.ctx.sock)
+        try:
+            session.ctx.end()
+        except Exception:
+            session.ctx.sock.close()
+            if session.ctx.fileobj is not None:
+                session.ctx.fileobj.close()
+        if count is not None:
+            self.counts[count] += 1
+        level = logging.INFO if count in ("served", None) else logging.WARNING
+        log.log(level, "TFTP %s:%d: transfer to %s:%d ended: %s", self.host, self.port,
+                *session.client, why)
 
 
 @contextlib.contextmanager
@@ -195,6 +548,7 @@ def serve(
     port: int = 0,
     timeout: float = 1.0,
     retries: int = 3,
+    max_sessions: int = MAX_SESSIONS,
 ) -> Iterator[TftpService]:
     """Serve the files of ``folder`` over TFTP while the ``with`` block runs.
 
@@ -209,72 +563,70 @@ def serve(
         yielded object's ``port`` then tells.
     timeout : float
         Seconds the server waits for a client's acknowledgement before it
-        resends a block.
+        resends a block (at most 3600).
     retries : int
-        Resends before the server gives a transfer up.
+        Timeouts in a row without progress after which the server gives a
+        transfer up (1..100): a silent client holds its transfer for about
+        ``timeout * retries`` s.
+    max_sessions : int
+        Transfers running at once (1..256, default :data:`MAX_SESSIONS`); a
+        request beyond them is refused with "server busy".
 
     Yields
     ------
     TftpService
-        With ``port``, ``host``, ``folder``, ``url(name)`` and ``stop()``.
+        With ``port``, ``host``, ``folder``, ``url(name)``, ``running``,
+        ``stats`` and ``stop()``.
 
     Raises
     ------
     ValueError
         ``folder`` is not an existing folder, or a bad ``host``, ``port``,
-        ``timeout`` or ``retries``.
+        ``timeout``, ``retries`` or ``max_sessions``.
     OSError
         The port cannot be bound (in use, not allowed).
+    TftpServerError
+        At the end of the ``with`` block, if the server stopped by itself
+        while it ran (its cause chained); a server stopped by ``stop()`` or
+        by the block's end is no error.
 
     Notes
     -----
-    tftpy is given an empty private root and a function that opens the
-    requested file, so every request goes through :func:`_resolve_inside`
-    (tftpy's own check stops ``..`` but follows symbolic links and would
-    try to open a directory).  Uploads are refused with TFTP's "access
-    violation".
+    Every datagram on the server's port is checked before tftpy sees it
+    (opcode, NUL-terminated ASCII strings, the mode, the options and their
+    values: see docs/controller.md); a malformed one is answered with a TFTP
+    error packet and logged to the ``scara_lab.robot_side.transfer`` logger.
+    Each download then runs on tftpy's state machine with its own socket,
+    bound to ``host``.  Uploads are refused with TFTP's "access violation".
     """
-    root = _as_path("folder", folder)
+    root = as_path("folder", folder)
     if not root.is_dir():
         raise ValueError(f"`folder` must be an existing folder to serve, got {str(folder)!r}")
     root = root.resolve()
     host, port, timeout, retries = _check_common(host, port, 0, timeout, retries)
-
-    def open_requested(name: str, raddress: str | None = None, rport: int | None = None):
-        path = _resolve_inside(root, name)
-        if path is None:
-            return None                       # tftpy answers "file not found"
-        try:
-            return open(path, "rb")
-        except OSError:
-            return None
+    max_sessions = as_integer("max_sessions", max_sessions, low=1, high=MAX_SESSIONS_LIMIT)
 
     with tempfile.TemporaryDirectory(prefix="scara_tftp_root_") as private_root:
-        server = tftpy.TftpServer(
-            private_root, dyn_file_func=open_requested, upload_open=lambda path, context: None
-        )
-        failure: list[BaseException] = []
-
-        def listen() -> None:
-            try:
-                server.listen(host, port, timeout=timeout, retries=retries)
-            except BaseException as exc:      # reported to the caller below
-                failure.append(exc)
-
-        thread = threading.Thread(target=listen, name=f"tftp-server-{root.name}", daemon=True)
+        # tftpy is given an empty private root, so it never finds a file of its own; every
+        # file it sends is the one _open_inside opened.
+        server = _Server(root, host, port, timeout, retries, max_sessions, private_root)
+        thread = threading.Thread(target=server.serve, name=f"tftp-server-{root.name}",
+                                  daemon=True)
         thread.start()
-        while not server.is_running.wait(0.01):
-            if not thread.is_alive():
-                break
-        if failure or not server.is_running.is_set():
-            thread.join(1.0)
-            cause = failure[0] if failure else RuntimeError("the server thread ended at once")
-            raise OSError(f"cannot start a TFTP server on {host}:{port}: {cause}") from cause
-        service = TftpService(root, host, int(server.listenport), server, thread)
+        service = TftpService(root, host, server.port, max_sessions, server, thread)
         try:
             yield service
-        finally:
+        except BaseException as exc:
             service.stop()
+            if server.failure is not None:
+                exc.add_note(f"(the TFTP server on {host}:{server.port} had stopped by itself: "
+                             f"{server.failure!r})")
+            raise
+        service.stop()
+        if server.failure is not None:
+            raise TftpServerError(f"the TFTP server on {host}:{server.port} stopped by itself "
+                                  f"while the with block ran: {server.failure!r}"
+                                  ) from server.failure
 
 
 def parse_address(address: str) -> tuple[str, int, str]:
@@ -342,16 +694,17 @@ def fetch(
     TransferError
         Naming host, port, file and the cause: no answer (timeout, also what
         a stopped server looks like over UDP), the server's "file not
-        found" or another TFTP error, or a network error.
+        found" or another TFTP error, a malformed answer, or a network error.
     ValueError
-        Bad arguments, or ``dest``'s folder does not exist.
+        Bad arguments (``filename`` must be printable ASCII, as TFTP's
+        netascii strings are), or ``dest``'s folder does not exist.
     """
-    if not isinstance(filename, str) or not filename:
-        raise ValueError(f"`filename` must be a non-empty string, got {filename!r}")
+    filename = as_text("filename", filename)
+    if not (filename.isascii() and filename.isprintable()):
+        raise ValueError(f"`filename` must be printable ASCII (a TFTP name is a netascii "
+                         f"string), got {filename!r}")
     host, port, timeout, retries = _check_common(host, port, 1, timeout, retries)
-    if timeout > 3600:        # tftpy adds it to the clock; an absurd one overflows time_t
-        raise ValueError(f"`timeout` must be at most 3600 s per packet, got {timeout:g} s")
-    target = _as_path("dest", dest)
+    target = as_path("dest", dest)
     if target.is_dir():
         target = target / Path(filename.replace("\\", "/")).name
     if not target.parent.is_dir():
@@ -408,3 +761,8 @@ def _download(host: str, port: int, filename: str, out: BinaryIO, timeout: float
                                                   "listening on this port") from None
     except OSError as exc:
         raise TransferError(host, port, filename, f"network error: {exc}") from exc
+    except (struct.error, UnicodeError, ValueError, TypeError) as exc:
+        # tftpy's parser on a malformed packet from the server (or from whoever answered).
+        raise TransferError(host, port, filename,
+                            f"malformed packet from the server ({type(exc).__name__}: {exc})"
+                            ) from None
