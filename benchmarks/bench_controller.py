@@ -8,8 +8,10 @@ trajectory's start, so no approach move is added.
 
 Ratio: **simulated seconds per wall-clock second** (how many times faster
 than real time), the median of several runs.  Goal: >= 50x, for a
-coefficient file (cubics evaluated online every tick) and for a reference
-file (one row per tick, read from disk).
+coefficient file (cubics evaluated online every tick), for a reference
+file (one row per tick, read from disk), and for a quintic trajectory run
+from its PPoly (6 coefficients per joint evaluated online every tick; the
+same knots, velocities and accelerations as the spline).
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+
+from scipy.interpolate import BPoly, PPoly
 
 from _common import Row
 from scara_lab import example_path, joint_path, time_scaled, virtual_point_spline
@@ -34,12 +40,19 @@ def _trajectory(duration: float = 10.0):
     return time_scaled(traj, duration / traj.duration)
 
 
-def _measure(path: Path, q0, repeat: int) -> tuple[float, float, object]:
-    execute(path, q_initial=q0)                        # warm-up
+def _quintic(traj) -> PPoly:
+    """The quintic through the spline's knots with its velocities and accelerations there."""
+    t = traj.x
+    y = np.stack([traj(t), traj(t, 1), traj(t, 2)], axis=1)
+    return PPoly.from_bernstein_basis(BPoly.from_derivatives(t, y))
+
+
+def _measure(source, q0, repeat: int, **options) -> tuple[float, float, object]:
+    execute(source, q_initial=q0, **options)          # warm-up
     walls, sims = [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        run = execute(path, q_initial=q0)
+        run = execute(source, q_initial=q0, **options)
         walls.append(time.perf_counter() - t0)
         sims.append(float(run.time[-1] + 1e-3))
     return statistics.median(walls), statistics.median(sims), run
@@ -55,9 +68,14 @@ def run(quick: bool = False) -> list[Row]:
         ref = Path(tmp, "bench.ref")
         write_coefficient_file(coef, traj)
         write_reference_file(ref, traj)
-        for label, path in (("coefficient file (cubics online)", coef),
-                            ("reference file (10 001 rows)", ref)):
-            wall, sim, record = _measure(path, q0, repeat)
+        # The quintic's limits are the supervisor's to watch: the file check is cubic-only
+        # until check_limits is degree-generic.
+        for label, source, options in (
+                ("coefficient file (cubics online)", coef, {}),
+                ("reference file (10 001 rows)", ref, {}),
+                ("quintic PPoly (6 coefficients online)", _quintic(traj),
+                 {"check_file_limits": False})):
+            wall, sim, record = _measure(source, q0, repeat, **options)
             ratio = sim / wall
             rows.append(Row(
                 name=f"execute, 10 s at 1 kHz, {label}",

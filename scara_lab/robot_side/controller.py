@@ -724,16 +724,16 @@ class Scheduler:
                     self.log("injected", f"{JOINT_NAMES[f.joint]} seizes (blocked joint)")
             q, qd = sim.q, sim.qd
             if every.last_sent == tick:
-                qr_.extend(every.sent_q)
+                qr_.extend(every.sent_q)           # a list, or a view of a reference row
                 vr_.extend(every.sent_qd)
             else:
-                qr_.extend(nan4)
-                vr_.extend(nan4)
-            q_.extend(q)
-            qd_.extend(qd)
+                qr_.fromlist(nan4)
+                vr_.fromlist(nan4)
+            q_.fromlist(q)                         # fromlist: lists only, and cheaper
+            qd_.fromlist(qd)
             step(ctrl.torque(q, qd))
-            tau_.extend(sim.applied)
-            sat_.extend(sim.saturated)
+            tau_.fromlist(sim.applied)
+            sat_.fromlist(sim.saturated)
             self.tick += 1
         if self.tasks:
             self.log("f-timeout", f"the run was cut after {max_ticks} ticks with tasks still "
