@@ -26,6 +26,7 @@ __all__ = [
     "as_instance",
     "as_text",
     "as_path",
+    "as_folder",
 ]
 
 
@@ -269,3 +270,12 @@ def as_path(name: str, value: Any) -> Path:
     if not isinstance(value, (str, os.PathLike)) or not str(value):
         raise ValueError(f"`{name}` must be a path (str or os.PathLike), got {value!r:.80}")
     return Path(value)
+
+
+def as_folder(name: str, value: Any, purpose: str = "") -> Path:
+    """An existing folder as a :class:`~pathlib.Path` (``purpose`` ends the message: "to serve")."""
+    path = as_path(name, value)
+    if not path.is_dir():
+        extra = f" {purpose}" if purpose else ""
+        raise ValueError(f"`{name}` must be an existing folder{extra}, got {str(value)!r}")
+    return path

@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
 from ..controller_files import files
-from .._validate import as_choice, as_instance, as_integer, as_path, as_scalar, as_vector
+from .._validate import as_choice, as_folder, as_instance, as_integer, as_scalar, as_vector
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from ..trajectories.point_to_point import trapezoidal
 from ..trajectories.timing import check_limits as _limit_violations
@@ -878,10 +878,7 @@ class RobotController:
             path = Path(source)
             return path, str(path), None, None
         host, port, name = address
-        if download_dir is not None and not as_path("download_dir", download_dir).is_dir():
-            raise ValueError(f"`download_dir` must be an existing folder, got "
-                             f"{str(download_dir)!r}")
-        folder = Path(download_dir) if download_dir is not None else Path(
+        folder = as_folder("download_dir", download_dir) if download_dir is not None else Path(
             tempfile.mkdtemp(prefix="scara_cabinet_"))
         try:
             local = fetch(host, port, name, folder, timeout=timeout, retries=retries)

@@ -59,7 +59,7 @@ from tftpy.TftpContexts import TftpContextServer
 from tftpy.TftpPacketTypes import TftpPacketRRQ
 from tftpy.TftpShared import TftpException, TftpTimeoutExpectACK
 
-from .._validate import as_integer, as_path, as_scalar, as_text
+from .._validate import as_folder, as_integer, as_path, as_scalar, as_text
 
 __all__ = ["TransferError", "TftpServerError", "TftpService", "serve", "fetch",
            "parse_address", "MAX_SESSIONS"]
@@ -599,10 +599,7 @@ def serve(
     Each download then runs on tftpy's state machine with its own socket,
     bound to ``host``.  Uploads are refused with TFTP's "access violation".
     """
-    root = as_path("folder", folder)
-    if not root.is_dir():
-        raise ValueError(f"`folder` must be an existing folder to serve, got {str(folder)!r}")
-    root = root.resolve()
+    root = as_folder("folder", folder, "to serve").resolve()
     host, port, timeout, retries = _check_common(host, port, 0, timeout, retries)
     max_sessions = as_integer("max_sessions", max_sessions, low=1, high=MAX_SESSIONS_LIMIT)
 
