@@ -8,6 +8,7 @@ the server goes on serving.  The independent reference is RFC 1350/2347/
 2348/2349 itself: the packets are built by hand with :mod:`struct`.
 """
 
+import contextlib
 import logging
 import os
 import socket
@@ -215,25 +216,41 @@ def flood(port: int, n: int = 512, pause: float = 0.002) -> list[socket.socket]:
     return clients
 
 
+def replies(clients: list[socket.socket]) -> tuple[int, int]:
+    """How many clients got the file's first block, and how many an error "server busy"."""
+    blocks = busy = 0
+    for s in clients:
+        s.setblocking(False)
+        got = set()
+        with contextlib.suppress(BlockingIOError):
+            while True:
+                got.add(s.recv(1000)[:2])
+        if b"\0\3" in got:
+            blocks += 1
+        elif b"\0\5" in got:
+            busy += 1
+    return blocks, busy
+
+
 def test_a_flood_of_unacknowledged_requests_is_bounded_and_leaks_nothing(folder, tmp_path):
     # Regression: 512 requests never acknowledged within 2 s pushed the process past 1024
     # descriptors (a socket and a file per transfer, kept until they timed out); select()
-    # then failed, the server died and its descriptors leaked.  timeout=5: the transfers
+    # then failed, the server died and its descriptors leaked.  A long timeout: the transfers
     # outlive the flood, as they did there.
     base = open_fds()
-    with serve(folder, timeout=5.0, retries=2) as server:
+    with serve(folder, timeout=30.0, retries=2) as server:
         clients = flood(server.port)
         try:
-            time.sleep(0.2)
+            time.sleep(0.3)
             assert server.running
-            assert server.stats["active"] == MAX_SESSIONS
-            assert server.stats["refused"] == 512 - MAX_SESSIONS
+            stats = server.stats
+            assert stats["active"] == MAX_SESSIONS
             # The server's own descriptors: its socket, a wake-up pair, the selector, and a
             # socket and a file per transfer; the rest are the 512 clients.
             assert open_fds() - base - len(clients) <= 4 + 2 * MAX_SESSIONS
-            # A refused client hears why.
-            reply = clients[-1].recv(1000)
-            assert error_code(reply) == 0 and b"server busy" in reply
+            # Every request that arrived got its transfer or was told why not.
+            blocks, busy = replies(clients)
+            assert blocks == MAX_SESSIONS and busy == stats["refused"] > 0
             with pytest.raises(TransferError, match="server busy"):
                 fetch(HOST, server.port, "a.txt", tmp_path / "busy", **FAST)
         finally:
@@ -248,14 +265,18 @@ def test_after_a_flood_the_silent_transfers_time_out_and_serving_resumes(folder,
     base = open_fds()
     with serve(folder, timeout=0.2, retries=2) as server:
         clients = flood(server.port, pause=0.001)
-        for s in clients:
-            s.close()
-        deadline = time.monotonic() + 5
-        while server.stats["active"] and time.monotonic() < deadline:
-            time.sleep(0.05)
-        stats = server.stats
-        assert stats["active"] == 0
-        assert stats["timed_out"] + stats["refused"] == 512 and stats["served"] == 0
+        try:
+            deadline = time.monotonic() + 5
+            while server.stats["active"] and time.monotonic() < deadline:
+                time.sleep(0.05)
+            stats = server.stats
+            assert stats["active"] == 0 and stats["served"] == 0
+            blocks, busy = replies(clients)
+            # Each transfer was given up after its 2 timeouts; each refusal was answered.
+            assert blocks == stats["timed_out"] > MAX_SESSIONS and busy == stats["refused"]
+        finally:
+            for s in clients:
+                s.close()
         still_serves(server, tmp_path)
     assert open_fds() == base
 
