@@ -204,6 +204,52 @@ def test_a_fifo_is_not_served_and_does_not_hang_the_server(folder, tmp_path):
         still_serves(server, tmp_path)
 
 
+def _mutated(rng, packet: bytes) -> bytes:
+    b = bytearray(packet)
+    for _ in range(rng.randint(1, 4)):
+        op = rng.random()
+        if op < 0.3 and b:
+            b[rng.randrange(len(b))] = rng.randrange(256)           # a byte flipped
+        elif op < 0.5:
+            b.insert(rng.randrange(len(b) + 1), rng.randrange(256))  # a byte inserted
+        elif op < 0.7 and b:
+            del b[rng.randrange(len(b))]                             # a byte lost
+        elif op < 0.85:
+            b += rng.randbytes(rng.randint(1, 20))                   # junk appended
+        else:
+            b = b[:rng.randrange(len(b) + 1)]                        # cut short
+    return bytes(b)
+
+
+def test_random_and_mutated_datagrams_never_reach_an_internal_error(folder, tmp_path, caplog):
+    # A seeded fuzz, on the server's port and inside live transfers: every datagram must be
+    # refused by the checks (a warning), never by an exception from inside tftpy (an error).
+    import random
+
+    rng = random.Random(12)
+    valid = [rrq(b"a.txt"), rrq(b"a.txt", b"octet", b"blksize", b"1024", b"tsize", b"0"),
+             b"\0\4\0\1", b"\0\5\0\1x\0", b"\0\3\0\1data"]
+    with caplog.at_level(logging.INFO, logger=LOGGER), serve(folder, **FAST) as server:
+        for i in range(600):
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                s.settimeout(0.2)
+                if i % 3 == 0:
+                    s.sendto(_mutated(rng, rng.choice(valid)), (HOST, server.port))
+                elif i % 3 == 1:
+                    s.sendto(rng.randbytes(rng.randint(0, 40)), (HOST, server.port))
+                else:
+                    s.sendto(rng.choice(valid[:2]), (HOST, server.port))
+                    with contextlib.suppress(socket.timeout):
+                        _, peer = s.recvfrom(70_000)
+                        s.sendto(_mutated(rng, rng.choice(valid[2:])), peer)
+        still_serves(server, tmp_path)
+        assert server.stats["refused"] > 300
+    # (tftpy itself logs every ERROR packet a client sends at its ERROR level: not ours.)
+    internal = [r.getMessage() for r in caplog.records
+                if r.name == LOGGER and (r.levelno >= logging.ERROR or r.exc_info)]
+    assert internal == []
+
+
 # ---------------------------------------------------------------------- the flood
 def flood(port: int, n: int = 512, pause: float = 0.002) -> list[socket.socket]:
     """``n`` read requests from ``n`` client ports, never acknowledged (the sockets stay open)."""
