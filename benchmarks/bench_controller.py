@@ -47,12 +47,12 @@ def _quintic(traj) -> PPoly:
     return PPoly.from_bernstein_basis(BPoly.from_derivatives(t, y))
 
 
-def _measure(source, q0, repeat: int, **options) -> tuple[float, float, object]:
-    execute(source, q_initial=q0, **options)          # warm-up
+def _measure(source, q0, repeat: int) -> tuple[float, float, object]:
+    execute(source, q_initial=q0)                      # warm-up
     walls, sims = [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        run = execute(source, q_initial=q0, **options)
+        run = execute(source, q_initial=q0)
         walls.append(time.perf_counter() - t0)
         sims.append(float(run.time[-1] + 1e-3))
     return statistics.median(walls), statistics.median(sims), run
@@ -68,14 +68,10 @@ def run(quick: bool = False) -> list[Row]:
         ref = Path(tmp, "bench.ref")
         write_coefficient_file(coef, traj)
         write_reference_file(ref, traj)
-        # The quintic's limits are the supervisor's to watch: the file check is cubic-only
-        # until check_limits is degree-generic.
-        for label, source, options in (
-                ("coefficient file (cubics online)", coef, {}),
-                ("reference file (10 001 rows)", ref, {}),
-                ("quintic PPoly (6 coefficients online)", _quintic(traj),
-                 {"check_file_limits": False})):
-            wall, sim, record = _measure(source, q0, repeat, **options)
+        for label, source in (("coefficient file (cubics online)", coef),
+                              ("reference file (10 001 rows)", ref),
+                              ("quintic PPoly (6 coefficients online)", _quintic(traj))):
+            wall, sim, record = _measure(source, q0, repeat)
             ratio = sim / wall
             rows.append(Row(
                 name=f"execute, 10 s at 1 kHz, {label}",

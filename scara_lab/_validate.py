@@ -7,6 +7,7 @@ what would be valid.  No function re-checks by hand.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any, Sequence
@@ -16,17 +17,18 @@ import numpy as np
 __all__ = [
     "as_finite_array",
     "as_scalar",
+    "as_int",
+    "as_index",
+    "as_choice",
+    "as_instance",
     "as_times",
     "as_path_values",
     "as_per_joint",
-    "first_bad_index",
-    "as_integer",
     "as_vector",
-    "as_choice",
-    "as_instance",
     "as_text",
     "as_path",
     "as_folder",
+    "first_bad_index",
 ]
 
 
@@ -36,7 +38,8 @@ def first_bad_index(mask: np.ndarray) -> tuple[int, ...] | int:
     return int(idx[0]) if idx.size == 1 else tuple(int(i) for i in idx)
 
 
-def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = None) -> np.ndarray:
+def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = None, *,
+                    allow_nan: bool = False) -> np.ndarray:
     """Cast ``value`` to a float array and check that every entry is finite.
 
     Parameters
@@ -47,6 +50,9 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
         What the user passed.
     ndim : int or tuple of int, optional
         Allowed numbers of dimensions.
+    allow_nan : bool
+        Let NaN through (it marks an entry left free, e.g. a path point's
+        velocity that the method computes); infinities are still refused.
 
     Raises
     ------
@@ -65,7 +71,7 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
         if arr.ndim not in allowed:
             want = " or ".join(f"{d}-D" for d in allowed)
             raise ValueError(f"`{name}` must be {want}, got an array of shape {arr.shape}")
-    bad = ~np.isfinite(arr)
+    bad = np.isinf(arr) if allow_nan else ~np.isfinite(arr)
     if bad.any():
         if arr.ndim == 0:
             raise ValueError(f"`{name}` must be a finite number, got {arr[()]}")
@@ -75,7 +81,8 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "", low: float | None = None, high: float | None = None) -> float:
+              unit: str = "", what: str | None = None, low: float | None = None,
+              high: float | None = None) -> float:
     """One finite real number (a Python ``float``), optionally > 0, ≥ 0 or within bounds.
 
     Parameters
@@ -88,6 +95,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Require ``value > 0`` or ``value >= 0``.
     unit : str
         Appended to the value in messages (``"s"``, ``"rad/s"``).
+    what : str, optional
+        What a value in range is, for the range messages ("a positive time in s").
     low, high : float, optional
         Inclusive bounds; the message names the valid range.
 
@@ -109,11 +118,13 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         raise ValueError(f"`{name}` must be a finite number, got {v}")
     suffix = f" {unit}" if unit else ""
     if positive and not v > 0:
-        raise ValueError(f"`{name}` must be positive, got {v:g}{suffix}")
+        raise ValueError(f"`{name}` must be {what or 'positive'}, got {v:g}{suffix}")
     if nonnegative and not v >= 0:
-        raise ValueError(f"`{name}` must not be negative, got {v:g}{suffix}")
+        raise ValueError(f"`{name}` must {'be ' + what if what else 'not be negative'}, "
+                         f"got {v:g}{suffix}")
     if (low is not None and v < low) or (high is not None and v > high):
-        raise ValueError(f"`{name}` must be {_range(low, high, suffix)}, got {v:g}{suffix}")
+        raise ValueError(f"`{name}` must be {what or _range(low, high, suffix)}, "
+                         f"got {v:g}{suffix}")
     return v
 
 
@@ -123,6 +134,89 @@ def _range(low: float | None, high: float | None, suffix: str = "") -> str:
     if high is None:
         return f"at least {low:g}{suffix}"
     return f"in [{low:g}, {high:g}]{suffix}"
+
+
+def as_int(name: str, value: Any, *, minimum: int | None = None,
+           maximum: int | None = None, what: str | None = None,
+           whole_floats: bool = False) -> int:
+    """One whole number (a Python ``int``), optionally within ``[minimum, maximum]``.
+
+    A bool, a float (even ``2.0``) or a string is refused: a count or an
+    index given as ``2.7`` is a slip that truncation would hide.
+
+    Parameters
+    ----------
+    what : str, optional
+        What the message says a valid value is (default: "a whole number"
+        with the range), as in "`samples` must be a whole number of at least 2".
+    whole_floats : bool
+        Also take a float that is a whole number (``4.0``), for the lessons'
+        helpers that students call by hand.
+
+    Raises
+    ------
+    ValueError
+        ``"`name` must be <what>, got <value>"``.
+    """
+    if what is None:
+        if minimum is not None and maximum is not None:
+            what = f"a whole number from {minimum} to {maximum}"
+        elif minimum is not None:
+            what = f"a whole number of at least {minimum}"
+        elif maximum is not None:
+            what = f"a whole number of at most {maximum}"
+        else:
+            what = "a whole number"
+    if (whole_floats and isinstance(value, (float, np.floating)) and math.isfinite(value)
+            and float(value).is_integer()):
+        value = int(value)
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer))
+            or (minimum is not None and value < minimum)
+            or (maximum is not None and value > maximum)):
+        raise ValueError(f"`{name}` must be {what}, got {value!r:.80}")
+    return int(value)
+
+
+def as_index(what: str, value: Any, size: int) -> int:
+    """An index into ``size`` items, ``0 … size - 1``; ``what`` names it ("point index")."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{what} must be an integer, got {value!r:.80}")
+    if not 0 <= value < size:
+        raise ValueError(f"{what} {value} is out of range: valid 0 … {size - 1}")
+    return int(value)
+
+
+def as_choice(name: str, value: Any, choices: Any) -> Any:
+    """One of ``choices`` (compared with ``==``, so strings and ints work alike).
+
+    Raises
+    ------
+    ValueError
+        Listing every valid choice.
+    """
+    choices = tuple(choices)
+    try:
+        ok = any(value == c and type(value) is not bool for c in choices)
+    except Exception:                      # an array compared with == is not a choice
+        ok = False
+    if not ok:
+        shown = [f'"{c}"' if isinstance(c, str) else repr(c) for c in choices]
+        listed = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
+        raise ValueError(f"`{name}` must be {listed}, got {value!r:.80}")
+    return value
+
+
+def as_instance(name: str, value: Any, cls: type | tuple[type, ...], what: str) -> Any:
+    """``value`` itself when it is an instance of ``cls``; else a ValueError naming ``what``.
+
+    Parameters
+    ----------
+    what : str
+        How the message names the expected kind, e.g. ``"a scara_lab.Scara"``.
+    """
+    if not isinstance(value, cls):
+        raise ValueError(f"`{name}` must be {what}, got {type(value).__name__}")
+    return value
 
 
 def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
@@ -141,9 +235,10 @@ def as_times(name: str, value: Any, min_points: int = 2) -> np.ndarray:
     return t
 
 
-def as_path_values(name: str, value: Any, n: int, t_name: str = "t") -> np.ndarray:
-    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite."""
-    q = as_finite_array(name, value, ndim=(1, 2))
+def as_path_values(name: str, value: Any, n: int, t_name: str = "t", *,
+                   allow_nan: bool = False) -> np.ndarray:
+    """Values at ``n`` path points: shape ``(n,)`` or ``(n, joints)``, finite (NaN if allowed)."""
+    q = as_finite_array(name, value, ndim=(1, 2), allow_nan=allow_nan)
     if q.shape[0] != n:
         raise ValueError(
             f"`{name}` must have one row per time in `{t_name}` ({n}), got shape {q.shape}"
@@ -153,53 +248,27 @@ def as_path_values(name: str, value: Any, n: int, t_name: str = "t") -> np.ndarr
     return q
 
 
-def as_per_joint(name: str, value: Any, joints: tuple[int, ...]) -> np.ndarray:
-    """A scalar or one value per joint, broadcast to the trailing shape ``joints``."""
+def as_per_joint(name: str, value: Any, joints: tuple[int, ...], *,
+                 positive: bool = False) -> np.ndarray:
+    """A scalar or one value per joint, broadcast to the trailing shape ``joints``.
+
+    With ``positive``, every value must be > 0 (limits, gains); the message
+    names the first joint that is not.
+    """
     v = as_finite_array(name, value)
     try:
-        return np.broadcast_to(v, joints).astype(float)
+        out = np.broadcast_to(v, joints).astype(float)
     except ValueError:
         raise ValueError(
             f"`{name}` must be a scalar or have one value per joint (shape {joints}), "
             f"got shape {v.shape}"
         ) from None
-
-
-def as_integer(name: str, value: Any, *, low: int | None = None, high: int | None = None,
-               what: str | None = None) -> int:
-    """One whole number (a Python ``int``) within ``low..high`` (inclusive, either optional).
-
-    A bool, a float (even ``2.0``) or a string is refused: as a count, an index
-    or a port they are almost always slips.  numpy integers are accepted.
-
-    Parameters
-    ----------
-    name : str
-        The argument's name, used in error messages.
-    value : int
-        What the user passed.
-    low, high : int, optional
-        Inclusive bounds.
-    what : str, optional
-        What a valid value is, for the message (default from the bounds:
-        "a positive integer", "an integer in 1..65535"…).
-
-    Raises
-    ------
-    ValueError
-        If ``value`` is not an integer within the bounds.
-    """
-    if what is None:
-        if high is not None:
-            what = f"an integer of at most {high}" if low is None else \
-                f"an integer in {low}..{high}"
-        else:
-            what = {None: "an integer", 0: "a non-negative integer",
-                    1: "a positive integer"}.get(low, f"an integer of at least {low}")
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) \
-            or (low is not None and value < low) or (high is not None and value > high):
-        raise ValueError(f"`{name}` must be {what}, got {value!r:.80}")
-    return int(value)
+    if positive and np.any(out <= 0):
+        if out.ndim == 0:
+            raise ValueError(f"`{name}` must be positive, got {float(out):g}")
+        i = first_bad_index(out <= 0)
+        raise ValueError(f"`{name}` must be positive, but `{name}[{i}]` is {out[i]:g}")
+    return out
 
 
 def as_vector(name: str, value: Any, labels: Sequence[str], *, item: str = "value",
@@ -237,24 +306,6 @@ def as_vector(name: str, value: Any, labels: Sequence[str], *, item: str = "valu
             j = first_bad_index(bad)
             raise ValueError(f"`{name}` {rule}, but `{name}[{j}]` ({labels[j]}) is {v[j]:g}")
     return tuple(float(x) for x in v)
-
-
-def as_choice(name: str, value: Any, choices: Sequence[Any]) -> Any:
-    """``value`` if it is one of ``choices``; else a ValueError listing them."""
-    # Same type first: an array or a number compared with a string would not say no cleanly.
-    if not any(type(value) is type(c) and value == c for c in choices):
-        listed = ", ".join(repr(c) for c in choices[:-1]) + f" or {choices[-1]!r}" \
-            if len(choices) > 1 else repr(choices[0])
-        raise ValueError(f"`{name}` must be {listed}, got {value!r:.80}")
-    return value
-
-
-def as_instance(name: str, value: Any, cls: type, label: str | None = None) -> Any:
-    """``value`` if it is an instance of ``cls``; else a ValueError naming the type got."""
-    if not isinstance(value, cls):
-        raise ValueError(f"`{name}` must be a {label or cls.__name__}, "
-                         f"got {type(value).__name__}")
-    return value
 
 
 def as_text(name: str, value: Any, hint: str = "") -> str:

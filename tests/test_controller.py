@@ -535,10 +535,9 @@ def quintic_trajectory():
 
 def test_quintic_ppoly_is_evaluated_online_like_scipy():
     traj = quintic_trajectory()
-    # Run from the PPoly itself (no file), from its start; the every-event task evaluates the
-    # 6 coefficients per joint online.  The robot's limit check of a PPoly needs a
-    # degree-generic check_limits, so the supervisor is the guard here.
-    run = execute(traj, q_initial=traj(0.0), check_file_limits=False)
+    # Run from the PPoly itself (no file), from its start: step a) checks it against the
+    # robot's limits, the every-event task evaluates the 6 coefficients per joint online.
+    run = execute(traj, q_initial=traj(0.0))
     assert run.completed and run.kind == "coefficient" and run.trajectory_start == 0.0
     assert "quintic coefficients of 3 segments" in run.events_of("b-convert")[0].message
     k, rows = trajectory_rows(run)
@@ -574,6 +573,18 @@ def test_coefficients_beyond_quintic_or_not_four_joints_are_named(c, match):
         PolynomialReference(PPoly(c, [0.0, 1.0, 2.0]))
     with pytest.raises(ValueError, match="scipy.interpolate.PPoly"):
         PolynomialReference(np.zeros((4, 2, 4)))
+
+
+def test_a_quintic_beyond_the_limits_is_refused_before_moving():
+    traj = quintic_trajectory()
+    # Ten times faster: q_fast(τ) = q(10 τ), so the coefficient of τ^(5-k) gains 10^(5-k).
+    fast = PPoly(traj.c * 10.0 ** np.arange(5, -1, -1)[:, None, None], traj.x / 10)
+    np.testing.assert_allclose(fast(0.1, 1), 10 * traj(1.0, 1))
+    cabinet = RobotController()
+    with pytest.raises(RunRefusedError, match=r"breaks the robot's limits: .* (velocity|"
+                                              r"acceleration) .* beyond the limit"):
+        cabinet.execute(fast)
+    assert cabinet.simulator.steps == 0
 
 
 def test_ppoly_source_beyond_the_limits_is_refused_before_moving():

@@ -367,8 +367,8 @@ def test_a_stopped_server_is_not_running_and_no_error(folder):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"max_sessions": 0}, r"`max_sessions` must be an integer in 1..256"),
-    ({"max_sessions": 1000}, r"`max_sessions` must be an integer in 1..256"),
+    ({"max_sessions": 0}, r"`max_sessions` must be a whole number from 1 to 256"),
+    ({"max_sessions": 1000}, r"`max_sessions` must be a whole number from 1 to 256"),
     ({"retries": 1000}, r"`retries` must be a positive integer \(at most 100\)"),
     ({"timeout": 1e5}, r"`timeout` must be at most 3600 s"),
 ])

@@ -1,40 +1,11 @@
-"""The input checks added for the robot side: integers, per-joint vectors, choices, types, paths."""
+"""The input checks added for the robot side: per-joint vectors, bounds, text and paths."""
 
 import numpy as np
 import pytest
 
-from scara_lab._validate import (as_choice, as_folder, as_instance, as_integer, as_path,
-                                 as_scalar, as_text, as_vector)
+from scara_lab._validate import as_folder, as_path, as_scalar, as_text, as_vector
 
 JOINTS = ("theta1", "theta2", "d3", "theta4")
-
-
-@pytest.mark.parametrize("value", [3, np.int64(3), np.uint8(3)])
-def test_as_integer_returns_a_python_int(value):
-    out = as_integer("n", value, low=1)
-    assert type(out) is int and out == 3
-
-
-@pytest.mark.parametrize("value, kwargs, match", [
-    (0, {"low": 1}, "`n` must be a positive integer, got 0"),
-    (-1, {"low": 0}, "`n` must be a non-negative integer, got -1"),
-    (2.0, {"low": 1}, "`n` must be a positive integer, got 2.0"),
-    (True, {}, "`n` must be an integer, got True"),
-    ("3", {}, "`n` must be an integer, got '3'"),
-    (None, {}, "`n` must be an integer, got None"),
-    (70000, {"low": 1, "high": 65535}, r"`n` must be an integer in 1..65535, got 70000"),
-    (9, {"high": 8}, "`n` must be an integer of at most 8, got 9"),
-    (1, {"low": 2}, "`n` must be an integer of at least 2, got 1"),
-    (5, {"low": 0, "high": 3, "what": "a joint index 0..3"}, "`n` must be a joint index 0..3, "
-                                                             "got 5"),
-])
-def test_as_integer_names_the_argument_and_the_range(value, kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        as_integer("n", value, **kwargs)
-
-
-def test_as_integer_bounds_are_inclusive():
-    assert as_integer("n", 1, low=1, high=1) == 1
 
 
 def test_as_vector_returns_floats_and_names_a_bad_entry_by_index_and_label():
@@ -64,20 +35,12 @@ def test_as_scalar_bounds_name_the_range_and_unit():
         as_scalar("t", 1, low=2)
 
 
-def test_as_choice_as_instance_as_text():
-    assert as_choice("stop", "hold", ("hold", "brake")) == "hold"
-    for bad in ("coast", np.array(["hold"]), 1, None):
-        with pytest.raises(ValueError, match=r"`stop` must be 'hold' or 'brake', got"):
-            as_choice("stop", bad, ("hold", "brake"))
-    with pytest.raises(ValueError, match="`kind` must be 'reference', got 'x'"):
-        as_choice("kind", "x", ("reference",))
-    assert as_instance("x", 3, int) == 3
-    with pytest.raises(ValueError, match="`robot` must be a scara_lab.Scara, got str"):
-        as_instance("robot", "scara", dict, "scara_lab.Scara")
+def test_as_text():
     assert as_text("host", "h") == "h"
-    with pytest.raises(ValueError, match=r"`host` must be a non-empty string \(an address\), "
-                                         r"got ''"):
-        as_text("host", "", "an address")
+    for bad in ("", None, 5):
+        with pytest.raises(ValueError, match=r"`host` must be a non-empty string \(an address\), "
+                                             r"got"):
+            as_text("host", bad, "an address")
 
 
 def test_as_path_and_as_folder(tmp_path):

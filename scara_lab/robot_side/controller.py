@@ -49,7 +49,7 @@ from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
 from ..controller_files import files
-from .._validate import as_choice, as_folder, as_instance, as_integer, as_scalar, as_vector
+from .._validate import as_choice, as_folder, as_instance, as_int, as_scalar, as_vector
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from ..trajectories.point_to_point import trapezoidal
 from ..trajectories.timing import check_limits as _limit_violations
@@ -126,7 +126,7 @@ class RunRefusedError(ValueError):
 
 def home_position(robot: Scara | None = None) -> np.ndarray:
     """Where the simulated arm starts: stretched along x, quill at the top, wrist at 0."""
-    robot = Scara() if robot is None else as_instance("robot", robot, Scara, "scara_lab.Scara")
+    robot = Scara() if robot is None else as_instance("robot", robot, Scara, "a scara_lab.Scara")
     return np.array([0.0, 0.0, robot.z_stroke[1], 0.0])
 
 
@@ -172,7 +172,7 @@ def default_gains(dynamics: ScaraDynamics | None = None, bandwidth: float = 60.0
     enough for the 1 ms sampled loop.
     """
     dynamics = ScaraDynamics() if dynamics is None else \
-        as_instance("dynamics", dynamics, ScaraDynamics, "scara_lab.ScaraDynamics")
+        as_instance("dynamics", dynamics, ScaraDynamics, "a scara_lab.ScaraDynamics")
     bandwidth = as_scalar("bandwidth", bandwidth, positive=True, unit="rad/s")
     damping = as_scalar("damping", damping, positive=True)
     J = dynamics.nominal_inertias()
@@ -334,7 +334,7 @@ class PolynomialReference:
     __slots__ = ("trajectory", "breaks", "coefficients", "degree", "ticks", "duration", "_seg")
 
     def __init__(self, traj: PPoly) -> None:
-        as_instance("traj", traj, PPoly, "scipy.interpolate.PPoly")
+        as_instance("traj", traj, PPoly, "a scipy.interpolate.PPoly")
         c = np.asarray(traj.c, dtype=float)
         if c.ndim != 3 or c.shape[2] != 4 or not 1 <= c.shape[0] <= MAX_DEGREE + 1 \
                 or not np.all(np.isfinite(c)):
@@ -445,7 +445,7 @@ class Task:
     name = "task"
 
     def __init__(self, period: int, priority: int) -> None:
-        self.period = as_integer("period", period, low=1, what="a positive number of ticks")
+        self.period = as_int("period", period, minimum=1, what="a positive number of ticks")
         self.priority = priority
         self.installed_at: int | None = None
 
@@ -840,9 +840,9 @@ class RobotController:
     def __init__(self, robot: Scara | None = None, dynamics: ScaraDynamics | None = None,
                  q_initial: ArrayLike | None = None) -> None:
         if dynamics is not None:
-            as_instance("dynamics", dynamics, ScaraDynamics, "scara_lab.ScaraDynamics")
+            as_instance("dynamics", dynamics, ScaraDynamics, "a scara_lab.ScaraDynamics")
         if robot is not None:
-            as_instance("robot", robot, Scara, "scara_lab.Scara")
+            as_instance("robot", robot, Scara, "a scara_lab.Scara")
         if dynamics is None:
             dynamics = ScaraDynamics(robot=Scara() if robot is None else robot)
         elif robot is not None and not _same_robot(robot, dynamics.robot):
@@ -955,8 +955,8 @@ class RobotController:
         settle_time = as_scalar("settle_time", settle_time, nonnegative=True, unit="s",
                                 high=MAX_SETTLE_TIME)
         lo, hi = SUPERVISOR_PERIOD_RANGE
-        supervisor_period = as_integer(
-            "supervisor_period", supervisor_period, low=lo, high=hi,
+        supervisor_period = as_int(
+            "supervisor_period", supervisor_period, minimum=lo, maximum=hi,
             what=f"a positive whole number of 1 ms ticks, at most {hi} (a fault must be "
                  f"noticed within {hi * CONTROL_PERIOD:g} s)")
         max_duration = as_scalar("max_duration", max_duration, positive=True, unit="s",

@@ -70,7 +70,7 @@ import numpy as np
 
 from numpy.typing import ArrayLike
 
-from .._validate import as_finite_array, as_instance, as_integer, as_scalar, as_vector
+from .._validate import as_finite_array, as_instance, as_int, as_scalar, as_vector
 from ..robot.scara import JOINT_NAMES, Scara
 
 __all__ = ["ScaraDynamics", "ScaraSimulator", "BlockedJoint"]
@@ -80,7 +80,7 @@ _JOINT_INDEX = f"a joint index 0..3 ({', '.join(JOINT_NAMES)})"
 
 def _joint_index(name: str, joint: object) -> int:
     """A joint index 0..3 (an integer; a bool or a float such as 1.0 is a slip)."""
-    return as_integer(name, joint, low=0, high=3, what=_JOINT_INDEX)
+    return as_int(name, joint, minimum=0, maximum=3, what=_JOINT_INDEX)
 
 
 def _broadcast(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> tuple[int, ...]:
@@ -227,7 +227,7 @@ class ScaraDynamics:
     torque_limits: tuple = (150.0, 60.0, 400.0, 6.0)
 
     def __post_init__(self) -> None:
-        as_instance("robot", self.robot, Scara, "scara_lab.Scara")
+        as_instance("robot", self.robot, Scara, "a scara_lab.Scara")
         for name in ("link_masses", "com_distances", "link_inertias"):
             object.__setattr__(self, name, as_vector(name, getattr(self, name),
                                                      ("link 1", "link 2"), per="link",
@@ -427,10 +427,11 @@ class ScaraSimulator:
     def __init__(self, dynamics: ScaraDynamics, q0: ArrayLike | None = None,
                  qd0: ArrayLike | None = None, dt: float = 1e-3,
                  substeps: int | None = None) -> None:
-        self.dynamics = as_instance("dynamics", dynamics, ScaraDynamics)
+        self.dynamics = as_instance("dynamics", dynamics, ScaraDynamics, "a ScaraDynamics")
         self.dt = as_scalar("dt", dt, positive=True, unit="s")
-        self.substeps = as_integer("substeps", dynamics.stable_substeps(self.dt)
-                                   if substeps is None else substeps, low=1)
+        self.substeps = as_int("substeps", dynamics.stable_substeps(self.dt)
+                               if substeps is None else substeps, minimum=1,
+                               what="a positive whole number of sub-steps")
         self.q = [0.0] * 4 if q0 is None else list(as_vector("q0", q0, JOINT_NAMES))
         self.qd = [0.0] * 4 if qd0 is None else list(as_vector("qd0", qd0, JOINT_NAMES))
         self.t = 0.0

@@ -59,7 +59,7 @@ from tftpy.TftpContexts import TftpContextServer
 from tftpy.TftpPacketTypes import TftpPacketRRQ
 from tftpy.TftpShared import TftpException, TftpTimeoutExpectACK
 
-from .._validate import as_folder, as_integer, as_path, as_scalar, as_text
+from .._validate import as_folder, as_int, as_path, as_scalar, as_text
 
 __all__ = ["TransferError", "TftpServerError", "TftpService", "serve", "fetch",
            "parse_address", "MAX_SESSIONS"]
@@ -177,11 +177,11 @@ def _check_common(host: object, port: object, lowest_port: int, timeout: object,
     """The arguments :func:`serve` and :func:`fetch` share, checked and named."""
     host = as_text("host", host, "an address such as '127.0.0.1' or a host name")
     any_port = " (0: any free port)" if lowest_port == 0 else ""
-    port = as_integer("port", port, low=lowest_port, high=65535,
-                      what=f"an integer in {lowest_port}..65535{any_port}")
+    port = as_int("port", port, minimum=lowest_port, maximum=65535,
+                  what=f"an integer in {lowest_port}..65535{any_port}")
     timeout = as_scalar("timeout", timeout, positive=True, unit="s", high=MAX_TIMEOUT)
-    retries = as_integer("retries", retries, low=1, high=MAX_RETRIES,
-                         what=f"a positive integer (at most {MAX_RETRIES})")
+    retries = as_int("retries", retries, minimum=1, maximum=MAX_RETRIES,
+                     what=f"a positive integer (at most {MAX_RETRIES})")
     return host, port, timeout, retries
 
 
@@ -601,7 +601,7 @@ def serve(
     """
     root = as_folder("folder", folder, "to serve").resolve()
     host, port, timeout, retries = _check_common(host, port, 0, timeout, retries)
-    max_sessions = as_integer("max_sessions", max_sessions, low=1, high=MAX_SESSIONS_LIMIT)
+    max_sessions = as_int("max_sessions", max_sessions, minimum=1, maximum=MAX_SESSIONS_LIMIT)
 
     with tempfile.TemporaryDirectory(prefix="scara_tftp_root_") as private_root:
         # tftpy is given an empty private root, so it never finds a file of its own; every
