@@ -845,7 +845,7 @@ class RobotController:
             as_instance("robot", robot, Scara, "a scara_lab.Scara")
         if dynamics is None:
             dynamics = ScaraDynamics(robot=Scara() if robot is None else robot)
-        elif robot is not None and not _same_robot(robot, dynamics.robot):
+        elif robot is not None and robot != dynamics.robot:      # Scara compares parameters
             raise ValueError("`robot` and `dynamics.robot` differ; give one of them "
                              "(or two robots with the same parameters)")
         self.dynamics = dynamics
@@ -1049,11 +1049,6 @@ class RobotController:
             gains=gains,
             **scheduler.arrays(),
         )
-
-
-def _same_robot(a: Scara, b: Scara) -> bool:
-    """Whether two robots have the same parameters (``==`` would compare numpy arrays)."""
-    return a is b or a.parameters() == b.parameters()
 
 
 #: Bytes of run record per tick, for the duration error's estimate (measured in the tests).
