@@ -13,7 +13,8 @@ needs only numpy, scipy, sympy and tftpy.
 import sys
 
 from .course.compare import ComparisonModel
-from .robot_side.controller import PDGains, RobotController, RunRecord, default_gains, execute
+from .robot_side.controller import (PDGains, RobotController, RunRecord, RunRefusedError,
+                                    default_gains, execute)
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
 from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
@@ -25,7 +26,7 @@ from .trajectories import (LimitViolation, Trajectory, check_limits, default_vir
                            scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
                            virtual_point_spline)
 from .course.teach import TeachInModel
-from .robot_side.transfer import TransferError, fetch, serve
+from .robot_side.transfer import TftpServerError, TransferError, fetch, serve
 
 __version__ = "0.1.0"
 
@@ -60,11 +61,13 @@ __all__ = [
     "execute",
     "RobotController",
     "RunRecord",
+    "RunRefusedError",
     "PDGains",
     "default_gains",
     "serve",
     "fetch",
     "TransferError",
+    "TftpServerError",
     "ControllerFileError",
     "ReferenceData",
     "write_reference_file",
