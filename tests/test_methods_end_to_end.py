@@ -1,7 +1,8 @@
 """The methods of issue 13 through every consumer: plan, limits, both files, execute, both models.
 
-The quintic's files need the degree-generic reference and coefficient files and the controller's
-degree-generic online evaluation (other branches); those cases fail until they are merged.
+The quintic's files need the degree-generic reference and coefficient files (another branch):
+test_both_files_round_trip_and_execute[quintic] fails until it is merged.  The controller already
+evaluates any degree online (test_execute_evaluates_each_method_online).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import pytest
 from scara_lab import (ComparisonModel, Scara, TeachInModel, check_limits, example_path,
                        joint_path, plan_trajectory, read_coefficient_file, read_reference_file,
                        scale_to_limits, write_coefficient_file, write_reference_file)
-from scara_lab.robot_side.controller import execute
+from scara_lab.robot_side.controller import CONTROL_PERIOD, execute
 from scara_lab.trajectories.timing import sample_times
 
 PATH = example_path()
@@ -71,3 +72,18 @@ def test_both_models(name):
     assert teach.result.trajectory.method == name
     teach.add_point(-0.2, 0.4)
     assert teach.result.trajectory.method == name and teach.n_points == 7
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_execute_evaluates_each_method_online(name):
+    # From the trajectory itself (no file): the every-event task evaluates its coefficients
+    # at every tick, the quintic's six per joint included, and the arm follows.
+    traj = scale_to_limits(plan_trajectory(PATH.t, Q, name, ROBOT, **conditions(name)), ROBOT)
+    run = execute(traj, q_initial=traj(traj.x[0]))
+    assert run.completed and run.kind == "coefficient", run.events[-1]
+    sent = np.flatnonzero(~np.isnan(run.q_ref[:, 0]))
+    k0 = int(round(run.trajectory_start / CONTROL_PERIOD))
+    k = sent[sent >= k0] - k0
+    t = np.minimum(traj.x[0] + k * CONTROL_PERIOD, traj.x[-1])
+    np.testing.assert_allclose(run.q_ref[sent[sent >= k0]], traj(t), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(run.qd_ref[sent[sent >= k0]], traj(t, 1), rtol=1e-12, atol=1e-11)
