@@ -345,9 +345,9 @@ class ComparisonApp(_App):
 
         self.method_dropdowns = [
             _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
-                            value=name, description=f"column {k + 1}",
+                            value=name, description=f"col. {k + 1}",
                             layout=w.Layout(width="19em"),
-                            style={"description_width": "4.5em"}),
+                            style={"description_width": "3.2em"}),
                  "scara-compare-method", f"scara-compare-method-{k}")
             for k, name in enumerate(names)
         ]
