@@ -30,6 +30,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="seconds for any one cell or check (default: half of --timeout)")
     gr.add_argument("--jobs", type=int, default=1,
                     help="notebooks graded at the same time, each in its own kernel (default 1)")
+    gr.add_argument("--seed", type=int, default=None,
+                    help="the seed of the cases (default: a fresh secret one; give the same "
+                         "seed to grade again with the same cases)")
+    gr.add_argument("--memory", type=float, default=2.0,
+                    help="GiB of memory per sandboxed kernel (default 2)")
+    gr.add_argument("--processes", type=int, default=64,
+                    help="processes per sandboxed kernel (default 64)")
+    gr.add_argument("--unsafe", action="store_true",
+                    help="grade without the bubblewrap sandbox: submissions run with your "
+                         "rights (only for a machine where bubblewrap cannot be installed)")
 
     args = parser.parse_args(argv)
     if args.command == "release":
@@ -45,7 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     cell_timeout = args.cell_timeout if args.cell_timeout is not None else args.timeout / 2
     try:
         grade(args.folder, args.out, timeout=args.timeout, cell_timeout=cell_timeout,
-              jobs=args.jobs)
+              jobs=args.jobs, unsafe=args.unsafe, seed=args.seed,
+              memory=int(args.memory * 2**30) if args.memory > 0 else args.memory,
+              processes=args.processes)
     except ValueError as exc:
         print(f"grade: {exc}", file=sys.stderr)
         return 2

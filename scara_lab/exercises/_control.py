@@ -50,6 +50,11 @@ class _Goal:
                 f"({_vec(self.bound)}), well damped and unsaturated")
 
 
+def _joints(names: list[str]) -> str:
+    """"θ1", "θ1 and θ2", "θ1, θ2 and d3"."""
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def _vec(v: np.ndarray, digits: int = 4) -> str:
     return ", ".join(f"{x:.{digits}g}" for x in v)
 
@@ -103,6 +108,11 @@ def _parts(rng: np.random.Generator, files: dict[str, Path]) -> list[Part]:
               case("trapezoid", tight, "a trapezoidal point-to-point move")],
              "tune on the file you are given: each trajectory asks for its own gains."),
     ]
+
+
+def build_parts(rng: np.random.Generator, folder: Path) -> list[Part]:
+    """The cases, their reference files written into ``folder`` (the grader's way)."""
+    return _parts(rng, _trajectories(Path(folder)))
 
 
 def _read_gains(got: Any) -> tuple[np.ndarray | None, np.ndarray | None, str | None]:
@@ -173,11 +183,12 @@ def _compare(case: Case, got: Any) -> Mismatch | None:
                         "bandwidth: the tightest bound here needs far less.")
     over = ~(err <= bound)
     if over.any():
-        j = int(np.argmax(over * err / bound))
+        which = _joints([JOINT_NAMES[j] for j in np.flatnonzero(over)])
+        verb = "is" if over.sum() == 1 else "are"
         return Mismatch(f"{gains}: expected every joint's largest following error within its "
-                        f"bound, got {table}; {JOINT_NAMES[j]} is beyond it",
+                        f"bound, got {table}; {which} {verb} beyond it",
                         f"raise the bandwidth (Kp, and Kd with it to keep the damping) of "
-                        f"{JOINT_NAMES[j]}, and run again.")
+                        f"{which}, and run again.")
     return None
 
 

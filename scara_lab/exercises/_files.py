@@ -44,11 +44,12 @@ def _trajectory(rng: np.random.Generator):
 class _Files:
     """The checker's files: written once, damaged copies, the library's verdict on each."""
 
-    def __init__(self, rng: np.random.Generator) -> None:
+    def __init__(self, rng: np.random.Generator, folder: Path | None = None) -> None:
         from ..controller_files import files  # the module of section 4 (imported when needed)
         self.files = files
         self.rng = rng
-        self.folder = Path(tempfile.mkdtemp(prefix="scara_check_files_"))
+        self.folder = Path(folder) if folder is not None else \
+            Path(tempfile.mkdtemp(prefix="scara_check_files_"))
         self.count = 0
 
     def original(self) -> bytes:
@@ -178,6 +179,11 @@ def _compare_intact(case: Case, got: Any) -> Mismatch | None:
         return None
     return Mismatch(f"expected None (the file is intact), got {fmt(got)}",
                     "return None for an intact file; raise ControllerFileError for a damaged one.")
+
+
+def build_parts(rng: np.random.Generator, folder: Path) -> list[Part]:
+    """The cases, their files written into ``folder`` (the grader's way)."""
+    return _parts(_Files(rng, folder))
 
 
 def _parts(files: _Files) -> list[Part]:

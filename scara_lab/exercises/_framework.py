@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import textwrap
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["CheckResult", "ExerciseFailed", "Case", "Part", "Mismatch", "run_check", "fmt",
-           "case_rng"]
+__all__ = ["CheckResult", "ExerciseFailed", "Case", "Part", "Mismatch", "Outcome", "run_check",
+           "judge", "judge_case", "call_student", "fmt", "case_rng"]
 
 PASS_MARK = "✔"
 FAIL_MARK = "✘"
@@ -132,8 +133,63 @@ class Mismatch:
 Compare = Callable[[Case, Any], "Mismatch | None"]
 
 
-class _NotWritten(Exception):
-    pass
+@dataclass
+class Outcome:
+    """What one call of the student's function gave: a value, an error, or neither.
+
+    Attributes
+    ----------
+    value : Any
+        What it returned (in the grader: the plain data the kernel sent back).
+    error : BaseException or None
+        What it raised (in the grader: a :class:`scara_lab.exercises._codec.RemoteError`).
+    not_written : bool
+        It raised the stub's own ``NotImplementedError`` (in its own body, with
+        the stub's message): the exercise is not written yet.  One raised
+        deeper, or with another message, is an ordinary error.
+    shortcut : str or None
+        The target of a library shortcut it called (refused by a tripwire).
+    """
+
+    value: Any = None
+    error: BaseException | None = None
+    not_written: bool = False
+    shortcut: str | None = None
+
+
+#: Messages of the stub's ``NotImplementedError`` (ours, and nbgrader's default, empty).
+STUB_MESSAGES = ("write your code here", "")
+
+
+def is_stub_raise(exc: BaseException, func: Any) -> bool:
+    """Whether ``exc`` is the stub's own raise: a NotImplementedError raised in ``func``'s own
+    body (not in anything it calls), with the stub's message."""
+    if not isinstance(exc, NotImplementedError) or str(exc).strip() not in STUB_MESSAGES:
+        return False
+    tb = exc.__traceback__
+    code = getattr(func, "__code__", None)
+    while tb is not None and tb.tb_frame.f_code is not code:
+        tb = tb.tb_next
+    return tb is not None and tb.tb_next is None
+
+
+def call_student(student: Callable, kwargs: dict[str, Any]) -> Outcome:
+    """Call the student's function on a copy of ``kwargs`` and say what happened."""
+    from . import _tripwire
+    tripwire = _tripwire.load()
+    before = len(tripwire.hits)
+    kwargs = copy.deepcopy(kwargs)   # the student's code may change its arguments
+    try:
+        value = student(**kwargs)
+    except tripwire.ShortcutRefused as exc:
+        return Outcome(shortcut=exc.target)
+    except Exception as exc:  # the student's bug, reported as part of the answer
+        if len(tripwire.hits) > before:
+            return Outcome(shortcut=tripwire.hits[before][0])
+        return Outcome(error=exc, not_written=is_stub_raise(exc, student))
+    if len(tripwire.hits) > before:      # refused, and the refusal swallowed
+        return Outcome(shortcut=tripwire.hits[before][0])
+    return Outcome(value=value)
 
 
 def fmt(value: Any, digits: int = 6) -> str:
@@ -211,6 +267,11 @@ def run_check(
 ) -> CheckResult:
     """Run ``student`` on every case of every part and build the tutor's answer.
 
+    The student's function is first searched for the exercise's library
+    shortcuts (:mod:`scara_lab.exercises._shortcuts`), and while its cases run
+    those shortcuts are tripwires: a use scores 0, with the same message the
+    grader gives.
+
     Parameters
     ----------
     name : str
@@ -226,48 +287,118 @@ def run_check(
         Print nothing (the grader's way).
     raise_on_fail : bool
         Raise :class:`ExerciseFailed` unless every part passes (the notebook's
-        way, so that a failed check cell shows as failed).
+        way, so that a failed check cell shows as failed).  Under nbgrader's
+        autograder a failure never raises: the result shows its points, which
+        nbgrader reads as partial credit.
 
     Returns
     -------
     CheckResult
     """
+    from . import _shortcuts, _tripwire
+    from ._registry import EXERCISES
+
     max_points = sum(p.points for p in parts)
-    total_cases = sum(len(p.cases) for p in parts)
     if not callable(student):
         msg = (f"{FAIL_MARK} {name}: 0/{max_points} points. The checker needs your function "
                f"itself, e.g. `check_{name}({name})`, but got {fmt(student)} "
                f"(a {type(student).__name__}).")
         return _finish(CheckResult(name, 0, max_points, msg, 0), quiet, raise_on_fail)
 
+    tripwire = _tripwire.load()
+    found = _shortcuts.scan_function(student, name, lambda t: tripwire.resolve(t)[2]) \
+        if name in EXERCISES else None
+    if found is not None:
+        msg = _shortcuts.refusal(name, found.shortcut.shown, found.where)
+        return _finish(CheckResult(name, 0, max_points, msg, 0), quiet, raise_on_fail)
+
+    blocked = [s.target for s in EXERCISES[name].shortcuts] if name in EXERCISES else []
+    outcomes: list[list[Outcome]] = []
+    records = []
+    try:
+        for target in blocked:
+            try:
+                records.append(tripwire.block(target, name))
+            except (ImportError, AttributeError, TypeError):
+                continue          # a library that is not installed cannot be a shortcut
+        for part in parts:
+            done: list[Outcome] = []
+            for case in part.cases:
+                outcome = call_student(student, case.kwargs)
+                done.append(outcome)
+                if outcome.not_written or outcome.shortcut:
+                    break
+            outcomes.append(done)
+            if done and (done[-1].not_written or done[-1].shortcut):
+                break
+    finally:
+        tripwire.unblock(records)
+    return _finish(judge(name, parts, outcomes, compare), quiet, raise_on_fail)
+
+
+def judge(name: str, parts: Sequence[Part], outcomes: Sequence[Sequence[Outcome]],
+          compare: Compare) -> CheckResult:
+    """Score the outcomes of the student's calls, part by part, and write the tutor's message.
+
+    ``outcomes[i][j]`` is what case ``j`` of part ``i`` gave; a part whose list
+    is short (or missing) had its remaining cases not run.  The points and
+    names come from ``parts``, never from the outcomes.
+    """
+    from . import _shortcuts
+    from ._registry import EXERCISES
+
+    max_points = sum(p.points for p in parts)
+    ran = sum(len(o) for o in outcomes)
+    everything = [o for part in outcomes for o in part]
+    own = {s.target: s for s in EXERCISES[name].shortcuts} if name in EXERCISES else {}
+    for outcome in everything:
+        if outcome.shortcut in own:
+            return CheckResult(name, 0, max_points,
+                               _shortcuts.refusal(name, own[outcome.shortcut].shown), ran)
+        if outcome.not_written:
+            msg = (f"{FAIL_MARK} {name}: 0/{max_points} points: `{name}` is not written yet "
+                   f"(it raises NotImplementedError). Replace the line "
+                   f"`raise NotImplementedError(...)` with your code, run that cell, then run "
+                   f"this check again.")
+            return CheckResult(name, 0, max_points, msg, ran)
+
     points = 0
     failures: list[str] = []
-    ran = 0
-    try:
-        for part in parts:
-            ok, report, n = _run_part(name, student, part, compare)
-            ran += n
-            if ok:
-                points += part.points
-            else:
-                failures.append(report)
-    except _NotWritten:
-        msg = (f"{FAIL_MARK} {name}: 0/{max_points} points: `{name}` is not written yet "
-               f"(it raises NotImplementedError). Replace the line "
-               f"`raise NotImplementedError(...)` with your code, run that cell, then run this "
-               f"check again.")
-        return _finish(CheckResult(name, 0, max_points, msg, ran), quiet, raise_on_fail)
-
+    for index, part in enumerate(parts):
+        got = list(outcomes[index]) if index < len(outcomes) else []
+        ok, report = _judge_part(name, part, got, compare)
+        if ok:
+            points += part.points
+        else:
+            failures.append(report)
     if not failures:
         msg = f"{PASS_MARK} {name} passed: {points}/{max_points} points, all {ran} cases right."
     else:
         head = (f"{FAIL_MARK} {name}: {points}/{max_points} points; "
                 f"{len(failures)} of {len(parts)} parts failed.")
         msg = "\n".join([head] + failures)
-    return _finish(CheckResult(name, points, max_points, msg, ran), quiet, raise_on_fail)
+    return CheckResult(name, points, max_points, msg, ran)
+
+
+def _autograding() -> bool:
+    return os.environ.get("NBGRADER_EXECUTION") == "autograde"
+
+
+class _AutogradeResult(CheckResult):
+    """A result shown as its points (nbgrader reads a number as partial credit)."""
+
+    _ipython_display_ = None
+
+    def __repr__(self) -> str:
+        return str(self.points)
 
 
 def _finish(result: CheckResult, quiet: bool, raise_on_fail: bool) -> CheckResult:
+    if _autograding():
+        if not quiet:
+            print(result.message)
+        return _AutogradeResult(result.exercise, result.points, result.max_points,
+                                result.message, result.cases, True)
     if not quiet and (result.passed or not raise_on_fail):
         print(result.message)
         result._shown = True
@@ -276,18 +407,22 @@ def _finish(result: CheckResult, quiet: bool, raise_on_fail: bool) -> CheckResul
     return result
 
 
-def _run_part(name: str, student: Callable, part: Part, compare: Compare) -> tuple[bool, str, int]:
-    """Run one part; return (passed, report, cases run)."""
+def _judge_part(name: str, part: Part, outcomes: list[Outcome], compare: Compare
+                ) -> tuple[bool, str]:
+    """Judge one part; return (passed, report)."""
     first: tuple[int, Case, str, str | None] | None = None
     failed = 0
     for i, case in enumerate(part.cases):
-        problem = _run_case(student, case, compare)
+        if i < len(outcomes):
+            problem = judge_case(case, outcomes[i], compare)
+        else:
+            problem = Mismatch("not run: the check stopped before this case")
         if problem is not None:
             failed += 1
             if first is None:
                 first = (i, case, problem.detail, problem.hint)
     if first is None:
-        return True, "", len(part.cases)
+        return True, ""
     i, case, detail, hint = first
     pts = f"{part.points} point{'s' if part.points != 1 else ''}"
     lines = [f"• {part.title} ({pts}): {failed} of {len(part.cases)} cases failed; "
@@ -297,26 +432,35 @@ def _run_part(name: str, student: Callable, part: Part, compare: Compare) -> tup
         lines.append(_indent(f"({case.data['about']})", "    "))
     lines += [_indent(detail, "    "),
              _indent("Hint: " + (hint or part.hint), "    ")]
-    return False, "\n".join(lines), len(part.cases)
+    return False, "\n".join(lines)
 
 
-def _run_case(student: Callable, case: Case, compare: Compare) -> Mismatch | None:
-    kwargs = copy.deepcopy(case.kwargs)   # the student's code may change its arguments
-    try:
-        got = student(**kwargs)
-    except NotImplementedError:
-        raise _NotWritten from None
-    except Exception as exc:  # the student's bug, reported as part of the answer
-        if case.expects_error and isinstance(exc, case.expected):
+def _is_instance(exc: BaseException, cls: type) -> bool:
+    return isinstance(exc, cls) or bool(getattr(exc, "is_a", None) and exc.is_a(cls))
+
+
+def _error_name(exc: BaseException) -> str:
+    return getattr(exc, "type_name", None) or type(exc).__name__
+
+
+def judge_case(case: Case, outcome: Outcome, compare: Compare) -> Mismatch | None:
+    """Judge one outcome against its case (None: right)."""
+    if outcome.shortcut:
+        return Mismatch(f"expected {fmt(case.expected)}, but it called {outcome.shortcut}, "
+                        f"which is not available while this sheet is graded")
+    exc = outcome.error
+    if exc is not None:
+        if case.expects_error and _is_instance(exc, case.expected):
             check = case.data.get("check_error")     # e.g. the error's reason must be right
             return check(exc) if check else None
         if case.expects_error:
             return Mismatch(f"expected a {case.expected.__name__}, but it raised "
-                            f"{type(exc).__name__}: {_short(exc)}",
+                            f"{_error_name(exc)}: {_short(exc)}",
                             case.data.get("wrong_error_hint"))
         return Mismatch(f"expected {fmt(case.expected)}, but it raised "
-                        f"{type(exc).__name__}: {_short(exc)}",
+                        f"{_error_name(exc)}: {_short(exc)}",
                         case.data.get("error_hint"))
+    got = outcome.value
     if case.expects_error:
         return Mismatch(f"expected a {case.expected.__name__} to be raised, but it returned "
                         f"{fmt(got)}", case.data.get("no_error_hint"))

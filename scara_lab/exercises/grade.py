@@ -1,31 +1,40 @@
-"""Grade a folder of submitted exercise notebooks, each in a kernel of its own.
+"""Grade a folder of submitted exercise notebooks, each in a sandboxed kernel of its own.
 
 For every ``*.ipynb`` under the folder (checkpoints skipped):
 
 1. Work out which exercises it should hold: from its file name (a released
    sheet's name, e.g. ``alice_ex01_kinematics_and_timing.ipynb``), else from
    ``metadata.scara_lab.exercises`` (written by ``release``), else from its
-   check cells, else every exercise of the course.
-2. Start a fresh kernel of the current Python environment (cwd: an empty
-   temporary folder) and run the notebook's cells one by one, errors
-   allowed, so that a cell that raises does not stop the ones after it.  A
-   cell that runs longer than ``cell_timeout`` is interrupted and the next
-   one runs; the notebook's cells and checks together get ``timeout``
-   seconds, after which whatever is left scores zero.
-3. Then, in the same kernel, run each exercise's checker on the student's
-   function of that name (:func:`scara_lab.exercises._kernel.report`), which
-   writes the result to a file: a missing function, a function that raises
-   or returns nonsense all give a result with a message; a check that does
-   not finish is interrupted and scores zero.
+   check cells, else every exercise of the course.  Their names and points
+   come from the grader's registry (:data:`scara_lab.exercises.EXERCISES`).
+2. Read each exercise's function in the notebook's source, with the
+   top-level definitions it refers to, for the library shortcuts that
+   would solve it (:mod:`scara_lab.exercises._shortcuts`): a use scores 0.
+3. Start a fresh kernel in a sandbox (:mod:`scara_lab.exercises._sandbox`:
+   bubblewrap; no network, only its working copy writable, memory and
+   process limits, everything it starts killed at the end), in which the
+   shortcuts are tripwires from the start, and run the notebook's cells one
+   by one, errors allowed.  A cell that runs longer than ``cell_timeout`` is
+   interrupted and the next one runs; the notebook's cells and checks
+   together get ``timeout`` seconds.
+4. Stop any process the notebook left running; then, for each exercise,
+   draw its cases *in the grader's process* from a seed the kernel never
+   sees, send the kernel their arguments only, let it call the student's
+   function on each (:func:`scara_lab.exercises._kernel.run`), and take back
+   plain, size-bounded JSON: what each call returned or raised.  The answers
+   are compared with the reference here, by the same code that gives the
+   tutor's messages in a student's session (:func:`scara_lab.exercises._framework.judge`).
+   Nothing the kernel writes is read as a score.
 
 A file that is not a notebook, a kernel that dies or stops answering, all
 end in zero rows with a message saying so, and grading goes on with the next
 file.  One progress line per notebook; a summary at the end; a CSV with the
 columns ``notebook, exercise, points, max_points, message``.
 
-The time limits keep a grading run finite; they are not a sandbox.  A
-submission runs with the grader's rights, so grade untrusted submissions in
-a container or a throw-away account.
+Without bubblewrap, :func:`grade` refuses to run (and says how to install it)
+unless given ``unsafe=True``, which runs the kernels with the grader's own
+rights: the scores still cannot be forged, but a submission could read or
+write anything the grader can.
 """
 
 from __future__ import annotations
@@ -35,10 +44,12 @@ import io
 import json
 import os
 import re
+import secrets
 import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -48,20 +59,63 @@ from typing import Any, Callable
 import numpy as np
 
 from .._validate import as_scalar
-from ._registry import EXERCISES, exercises_in
+from . import _codec, _sandbox, _shortcuts
+from ._framework import FAIL_MARK, CheckResult, Outcome, Part, judge
+from ._kernel import MIME
+from ._registry import EXERCISES, exercises_in, shortcuts_of
 
-__all__ = ["COLUMNS", "NotebookGrade", "grade", "grade_notebook", "expected_exercises",
-           "write_csv"]
+__all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "grade", "grade_notebook",
+           "expected_exercises", "write_csv"]
 
 COLUMNS = ("notebook", "exercise", "points", "max_points", "message")
 TIMEOUT_ENAME = "GraderTimeout"
 _CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(")
 # Errors a student's notebook raises by design while an exercise is not done;
 # the checker's own message says all there is to say about them.
-_EXPECTED_ERRORS = {"ExerciseFailed", "NotImplementedError", TIMEOUT_ENAME}
+_EXPECTED_ERRORS = {"ExerciseFailed", "NotImplementedError", TIMEOUT_ENAME, "ShortcutRefused"}
+#: Characters of output the notebook's own cells may produce (more is dropped, not stored).
+OUTPUT_BUDGET = 2_000_000
+#: Characters of one check's answers (a larger one is refused unread).
+ANSWER_LIMIT = 16_000_000
 # Statuses from harmless to worst; a notebook keeps the worst that happened to it.
 _SEVERITY = ("ok", "cell stopped", "time limit", "kernel stopped answering", "kernel died",
              "kernel did not start", "grader error")
+
+
+class GradeError(ValueError):
+    """Grading cannot start (bad arguments, no sandbox); nothing was graded."""
+
+
+class Cases:
+    """Each exercise's cases for one grading run, drawn once from the run's secret seed.
+
+    The grader builds them in its own process (files the cases need go to a
+    folder no kernel sees) and shares them between notebooks and threads.
+    """
+
+    def __init__(self, seed: int | None = None, folder: Path | None = None) -> None:
+        self.seed = secrets.randbits(62) if seed is None else int(seed)
+        self._own = folder is None
+        self.folder = Path(folder) if folder is not None else \
+            Path(tempfile.mkdtemp(prefix="scara_cases_"))
+        self._parts: dict[str, list[Part]] = {}
+        self._lock = threading.Lock()
+
+    def parts(self, name: str) -> list[Part]:
+        from ._specs import grader_parts
+        with self._lock:
+            if name not in self._parts:
+                self._parts[name] = grader_parts(name, self.seed, self.folder / name)
+            return self._parts[name]
+
+    def files(self, name: str) -> Path:
+        """The folder of exercise ``name``'s case files (maybe empty)."""
+        self.parts(name)
+        return self.folder / name
+
+    def cleanup(self) -> None:
+        if self._own:
+            shutil.rmtree(self.folder, ignore_errors=True)
 
 
 @dataclass
@@ -129,24 +183,59 @@ def _zero_rows(notebook: str, names: tuple[str, ...], message: str) -> list[dict
              "max_points": EXERCISES[n].max_points, "message": message} for n in names]
 
 
-def _kernel_manager_class():
-    """An async kernel manager that always starts this Python environment's own kernel."""
-    import ipykernel.kernelspec
-    from jupyter_client.kernelspec import KernelSpecManager
+def _kernel_manager_class(command: list[str], ipc: Path):
+    """An async kernel manager that starts ``command`` (the graded kernel, maybe sandboxed),
+    talking over Unix sockets in ``ipc`` (the sandbox has no network)."""
+    from jupyter_client.kernelspec import KernelSpec, KernelSpecManager
     from jupyter_client.manager import AsyncKernelManager
     from traitlets import default
 
-    class _CurrentEnvSpecs(KernelSpecManager):
-        def get_kernel_spec(self, kernel_name):  # noqa: ARG002 - always this environment
-            return self.kernel_spec_class(resource_dir=ipykernel.kernelspec.RESOURCES,
-                                          **ipykernel.kernelspec.get_kernel_dict())
+    class _GradedSpecs(KernelSpecManager):
+        def get_kernel_spec(self, kernel_name):  # noqa: ARG002 - always the graded kernel
+            return KernelSpec(argv=list(command), display_name="graded", language="python",
+                              interrupt_mode="message", resource_dir=str(ipc))
 
-    class _CurrentEnvKernelManager(AsyncKernelManager):
+    class _GradedKernelManager(AsyncKernelManager):
         @default("kernel_spec_manager")
         def _default_ksm(self):
-            return _CurrentEnvSpecs(parent=self)
+            return _GradedSpecs(parent=self)
 
-    return _CurrentEnvKernelManager
+        @default("transport")
+        def _default_transport(self):
+            return "ipc"
+
+        @default("ip")
+        def _default_ip(self):
+            return str(ipc / "kernel")
+
+        @default("connection_file")
+        def _default_connection_file(self):
+            return str(ipc / "connection.json")
+
+    return _GradedKernelManager
+
+
+def _bounded_client_class():
+    from nbclient import NotebookClient
+
+    class _BoundedClient(NotebookClient):
+        """Keeps at most :data:`OUTPUT_BUDGET` characters of the notebook's own output."""
+
+        budget = OUTPUT_BUDGET
+        checks_from = 10**9          # cells from this index on are the grader's checks
+
+        def output(self, outs, msg, display_id, cell_index):
+            if cell_index < self.checks_from:
+                content = msg.get("content", {})
+                size = len(str(content.get("text", ""))) + sum(
+                    len(str(v)) for v in content.get("data", {}).values()) + sum(
+                    len(str(v)) for v in content.get("traceback", []))
+                self.budget -= size
+                if self.budget < 0:
+                    return None
+            return super().output(outs, msg, display_id, cell_index)
+
+    return _BoundedClient
 
 
 def _cell_errors(cell: Any) -> list[tuple[str, str]]:
@@ -154,9 +243,98 @@ def _cell_errors(cell: Any) -> list[tuple[str, str]]:
             if o.get("output_type") == "error"]
 
 
+def _answers(cell: Any) -> dict[str, Any] | None:
+    """The last answers output of a check cell, parsed (None if there is none or it is bad)."""
+    for out in reversed(cell.get("outputs", [])):
+        if out.get("output_type") != "display_data":
+            continue
+        text = out.get("data", {}).get(MIME)
+        if isinstance(text, str) and len(text) <= ANSWER_LIMIT:
+            try:
+                data = json.loads(text)
+            except ValueError:
+                return None
+            return data if isinstance(data, dict) else None
+    return None
+
+
+def _outcome(data: Any) -> Outcome:
+    """One case's answer from the kernel, as the judge reads it (bad data: an unreadable answer)."""
+    if not isinstance(data, dict) or len(data) != 1:
+        return Outcome(error=_codec.RemoteError(["GraderError"], "the answer was not readable"))
+    (kind, body), = data.items()
+    try:
+        if kind == "value":
+            return Outcome(value=_codec.decode(body))
+        if kind == "error":
+            err = _codec.decode_error(body)
+            return Outcome(error=err, not_written=err.not_written and err.is_a(NotImplementedError))
+        if kind == "shortcut":
+            return Outcome(shortcut=str(body)[:200])
+        if kind == "unreadable":
+            return Outcome(error=_codec.RemoteError(["UnreadableAnswer"], str(body)[:300]))
+    except _codec.TooLarge as exc:
+        return Outcome(error=_codec.RemoteError(["UnreadableAnswer"],
+                                                f"the answer could not be read: {exc}"))
+    return Outcome(error=_codec.RemoteError(["GraderError"], "the answer was not readable"))
+
+
+def _translate(value: Any, old: str, new: str) -> Any:
+    """``value`` with paths under ``old`` moved under ``new`` (case files, as the kernel sees them)."""
+    if isinstance(value, str) and value.startswith(old):
+        return new + value[len(old):]
+    if isinstance(value, dict):
+        return {k: _translate(v, old, new) for k, v in value.items()}
+    return value
+
+
+def _payload(parts: list[Part], old: str, new: str) -> str:
+    return json.dumps([[_codec.encode(_translate(c.kwargs, old, new)) for c in p.cases]
+                       for p in parts], allow_nan=False)
+
+
+def _stop_strays(km: Any, sandboxed: bool) -> int:
+    """Kill every process of the notebook's but its kernel (before the checks run)."""
+    import psutil
+
+    process = getattr(getattr(km, "provisioner", None), "process", None)
+    if process is None:
+        return 0
+    try:
+        top = psutil.Process(process.pid)
+        everything = top.children(recursive=True)
+    except psutil.Error:
+        return 0
+    kernel = None
+    if sandboxed:       # bwrap → bwrap (the namespace's first process) → the kernel
+        inits = top.children()
+        firsts = inits[0].children() if inits else []
+        kernel = min(firsts, key=lambda p: p.create_time(), default=None) if firsts else None
+        keep = {top.pid, kernel.pid if kernel else -1, inits[0].pid if inits else -1}
+    else:
+        keep = {top.pid}
+    strays = [p for p in everything if p.pid not in keep]
+    for p in strays:
+        try:
+            p.kill()
+        except psutil.Error:
+            pass
+    psutil.wait_procs(strays, timeout=3)
+    return len(strays)
+
+
+def _zero_check(name: str, why: str) -> dict[str, Any]:
+    ex = EXERCISES[name]
+    return {"points": 0, "max_points": ex.max_points,
+            "message": f"{FAIL_MARK} {name}: 0/{ex.max_points} points: {why}"}
+
+
 def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = None, *,
                    timeout: float = 120.0, cell_timeout: float = 60.0,
-                   startup_timeout: float = 60.0) -> NotebookGrade:
+                   startup_timeout: float = 60.0, cases: Cases | None = None,
+                   unsafe: bool = False, memory: int = _sandbox.DEFAULT_MEMORY,
+                   processes: int = _sandbox.DEFAULT_PROCESSES,
+                   hidden: tuple[Path, ...] = ()) -> NotebookGrade:
     """Grade one submitted file; never raises for anything the file does.
 
     Parameters
@@ -171,6 +349,15 @@ def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = Non
         Seconds for any one cell or check; a longer one is interrupted.
     startup_timeout : float
         Seconds for the kernel to start (not counted in ``timeout``).
+    cases : Cases, optional
+        The run's cases (default: fresh ones from a random seed).
+    unsafe : bool
+        Run the kernel without the sandbox (with the grader's rights).
+    memory, processes : int
+        The sandbox's limits: bytes of address space, processes.
+    hidden : tuple of Path
+        Folders the kernel must not see even where they lie inside what it
+        can read (the grader's output folder, the submissions).
 
     Returns
     -------
@@ -192,6 +379,8 @@ def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = Non
             cell.setdefault("metadata", nbformat.NotebookNode())
             if cell.cell_type == "code":
                 cell.setdefault("outputs", [])
+                if not isinstance(cell.get("source"), str):
+                    raise ValueError("a code cell whose source is not text")
     except Exception as exc:  # any unreadable file: JSON errors, wrong structure, bad bytes
         names = expected_exercises(path, None)
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -199,29 +388,59 @@ def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = Non
                              time.monotonic() - start, "not a notebook")
 
     names = expected_exercises(path, nb)
+    own_cases = cases is None
+    cases = cases or Cases()
     work = Path(tempfile.mkdtemp(prefix="scara_grade_"))
+    ipc = Path(tempfile.mkdtemp(prefix="scara_ipc_"))
     try:
-        return _run(nb, rel, names, work, start, timeout, cell_timeout, startup_timeout)
+        return _run(nb, rel, names, work, ipc, start, timeout, cell_timeout, startup_timeout,
+                    cases, unsafe, memory, processes, tuple(hidden))
     finally:
         shutil.rmtree(work, ignore_errors=True)
+        shutil.rmtree(ipc, ignore_errors=True)
+        if own_cases:
+            cases.cleanup()
 
 
-def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, start: float, timeout: float,
-         cell_timeout: float, startup_timeout: float) -> NotebookGrade:
+def _command(names: tuple[str, ...], work: Path, ipc: Path, unsafe: bool, memory: int,
+             processes: int, hidden: tuple[Path, ...]) -> list[str]:
+    inner = [sys.executable, "-m", "scara_lab.exercises._graded_kernel"]
+    for exercise, shortcut in shortcuts_of(names):
+        inner += ["--block", f"{exercise}={shortcut.target}"]
+    if unsafe:
+        return inner + ["-f", "{connection_file}"]
+    inner += ["--memory", str(int(memory)), "--processes", str(int(processes)),
+              "-f", "{connection_file}"]
+    return _sandbox.kernel_command(inner, work=work, ipc=ipc, hidden=list(hidden))
+
+
+def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start: float,
+         timeout: float, cell_timeout: float, startup_timeout: float, cases: Cases,
+         unsafe: bool, memory: int, processes: int, hidden: tuple[Path, ...]) -> NotebookGrade:
     import nbformat
-    from nbclient import NotebookClient
     from nbclient.exceptions import DeadKernelError
     from nbclient.util import run_sync
 
-    results_dir = work / ".results"
-    results_dir.mkdir()
     timed_out: set[int] = set()
 
     def on_error(cell=None, cell_index=None, execute_reply=None, **_):
         if execute_reply and execute_reply.get("content", {}).get("ename") == TIMEOUT_ENAME:
             timed_out.add(cell_index)
 
-    client = NotebookClient(
+    notes: list[str] = []
+    status = "ok"
+    rows_by_name: dict[str, dict[str, Any]] = {}
+
+    # The source first: a shortcut found there scores 0 without a case run.
+    sources = [c.source for c in nb.cells if c.cell_type == "code"]
+    for name in names:
+        found = _shortcuts.scan_notebook(sources, name)
+        if found is not None:
+            rows_by_name[name] = {"points": 0, "max_points": EXERCISES[name].max_points,
+                                  "message": _shortcuts.refusal(name, found.shortcut.shown,
+                                                                found.where)}
+
+    client = _bounded_client_class()(
         nb,
         timeout=max(1, int(cell_timeout)),
         allow_errors=True,
@@ -231,16 +450,16 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, start: float, ti
         iopub_timeout=4,
         record_timing=False,
         shutdown_kernel="immediate",
-        kernel_manager_class=_kernel_manager_class(),
+        kernel_manager_class=_kernel_manager_class(
+            _command(names, work, ipc, unsafe, memory, processes, hidden), ipc),
         resources={"metadata": {"path": str(work)}},
         on_cell_error=on_error,
     )
-    env = dict(os.environ, MPLBACKEND="Agg", SCARA_LAB_GRADING="1")
-    notes: list[str] = []
-    status = "ok"
-    results: dict[str, dict[str, Any]] = {}
-    failed_checks: dict[str, str] = {}
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": str(work),
+           "MPLBACKEND": "Agg", "SCARA_LAB_GRADING": "1", "LANG": "C.UTF-8",
+           "TMPDIR": str(work), "JUPYTER_PLATFORM_DIRS": "1"}
     original_cells = len(nb.cells)
+    client.checks_from = original_cells
 
     def worsen(new: str) -> None:
         nonlocal status
@@ -296,31 +515,42 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, start: float, ti
                 for ename, evalue in _cell_errors(cell):
                     if ename not in _EXPECTED_ERRORS:
                         notes.append(f"cell {index + 1} raised {ename}: {evalue}"[:200])
-            # The checks, in the same kernel, on whatever the notebook defined.
+            if client.budget < 0:
+                notes.append(f"the notebook printed more than {OUTPUT_BUDGET} characters; the "
+                             f"rest was not kept")
+            # Nothing the notebook started may run while its answers are taken.
+            strays = _stop_strays(client.km, not unsafe)
+            if strays:
+                notes.append(f"{strays} process{'es' if strays != 1 else ''} the notebook "
+                             f"started {'were' if strays != 1 else 'was'} stopped before the "
+                             f"checks")
+            # The checks: arguments go in, plain answers come out, the grader judges.
             for name in names:
+                if name in rows_by_name:
+                    continue
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
-                    failed_checks[name] = (f"not checked: the notebook's time limit of "
-                                           f"{timeout:g} s was used up")
+                    rows_by_name[name] = _zero_check(name, f"not checked: the notebook's time "
+                                                     f"limit of {timeout:g} s was used up")
                     worsen("time limit")
                     continue
-                target = results_dir / f"{name}.json"
-                code = (f'__import__("scara_lab.exercises._kernel", fromlist=["report"])'
-                        f'.report({name!r}, {str(target)!r})')
+                parts = cases.parts(name)
+                folder = cases.files(name)
+                here = work / ".cases" / name
+                if any(folder.iterdir()):
+                    shutil.copytree(folder, here)
+                code = (f'__import__("scara_lab.exercises._kernel", fromlist=["run"])'
+                        f'.run({name!r}, {_payload(parts, str(folder), str(here))!r})')
                 check = nbformat.v4.new_code_cell(code)
                 nb.cells.append(check)
                 limit = min(cell_timeout, remaining)
                 if not run_cell(check, len(nb.cells) - 1, limit):
-                    failed_checks[name] = (f"the check did not finish within {limit:.0f} s: "
-                                           f"`{name}` seems to run forever on some input (it "
-                                           f"was interrupted)")
+                    rows_by_name[name] = _zero_check(
+                        name, f"the check did not finish within {limit:.0f} s: `{name}` seems "
+                              f"to run forever on some input (it was interrupted)")
                     after_timeout(limit)
                     continue
-                if target.exists():
-                    results[name] = json.loads(target.read_text(encoding="utf-8"))
-                else:
-                    errors = "; ".join(f"{e}: {v}" for e, v in _cell_errors(check))
-                    failed_checks[name] = f"the check gave no result ({errors or 'no output'})"
+                rows_by_name[name] = _judged(name, parts, _answers(check), check)
         except DeadKernelError:
             if status != "kernel stopped answering":
                 worsen("kernel died")
@@ -338,18 +568,38 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, start: float, ti
     note = ("; ".join(notes))
     for name in names:
         ex = EXERCISES[name]
-        if name in results:
-            r = results[name]
-            row = {"notebook": rel, "exercise": name, "points": int(r["points"]),
-                   "max_points": int(r["max_points"]), "message": r["message"]}
-        else:
-            why = failed_checks.get(name) or f"not checked: {status}"
-            row = {"notebook": rel, "exercise": name, "points": 0, "max_points": ex.max_points,
-                   "message": f"✘ {name}: 0/{ex.max_points} points: {why}"}
+        row = {"notebook": rel, "exercise": name,
+               **rows_by_name.get(name, _zero_check(name, f"not checked: {status}"))}
         if row["points"] < row["max_points"] and note:
             row["message"] += f"\n(while running the notebook: {note})"
+        assert row["max_points"] == ex.max_points
         rows.append(row)
     return NotebookGrade(rel, rows, time.monotonic() - start, status, notes)
+
+
+def _judged(name: str, parts: list[Part], answers: dict[str, Any] | None, cell: Any
+            ) -> dict[str, Any]:
+    """The row of one exercise from the kernel's answers, judged here."""
+    from ._specs import SPECS
+
+    ex = EXERCISES[name]
+    if answers is None or answers.get("exercise") != name:
+        errors = "; ".join(f"{e}: {v}" for e, v in _cell_errors(cell))
+        return _zero_check(name, f"the check gave no answers ({errors or 'no output'})"[:400])
+    if answers.get("missing"):
+        return _zero_check(name, f"the notebook defines no function `{name}`. Keep the cell "
+                                 f"that starts with `def {name}(`, and make sure it runs "
+                                 f"without an error.")
+    if "not_callable" in answers:
+        return _zero_check(name, f"`{name}` is a {str(answers['not_callable'])[:60]}, not a "
+                                 f"function.")
+    raw = answers.get("outcomes")
+    if not isinstance(raw, list):
+        return _zero_check(name, "the check gave no answers")
+    outcomes = [[_outcome(o) for o in part[:len(parts[i].cases)]]
+                for i, part in enumerate(raw[:len(parts)]) if isinstance(part, list)]
+    result: CheckResult = judge(name, parts, outcomes, SPECS[name].compare)
+    return {"points": int(result.points), "max_points": ex.max_points, "message": result.message}
 
 
 def write_csv(rows: list[dict[str, Any]], out: str | os.PathLike) -> Path:
@@ -379,7 +629,9 @@ def _submissions(folder: Path) -> list[Path]:
 
 def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
           timeout: float = 120.0, cell_timeout: float = 60.0, jobs: int = 1,
-          log: Callable[[str], None] | None = print) -> list[NotebookGrade]:
+          log: Callable[[str], None] | None = print, unsafe: bool = False,
+          seed: int | None = None, memory: int = _sandbox.DEFAULT_MEMORY,
+          processes: int = _sandbox.DEFAULT_PROCESSES) -> list[NotebookGrade]:
     """Grade every notebook under ``folder``; optionally write the CSV ``out``.
 
     Parameters
@@ -398,6 +650,15 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
         Notebooks graded at the same time (each still in its own kernel).
     log : callable or None
         Receives the progress lines and the summary (None: silent).
+    unsafe : bool
+        Grade without the sandbox (when bubblewrap is not installed): the
+        submissions run with the grader's rights.
+    seed : int, optional
+        The seed of the cases (default: a fresh secret one per run; give one
+        to grade again with the same cases).
+    memory, processes : int
+        Each sandbox's limits: bytes of address space (default 2 GiB),
+        processes (default 64).
 
     Returns
     -------
@@ -406,31 +667,51 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
 
     Raises
     ------
-    ValueError
-        ``folder`` is not a folder, ``out`` is a folder, or a limit is not
-        positive (all checked before any notebook runs).
+    GradeError
+        ``folder`` is not a folder, ``out`` is a folder, a limit is not
+        positive, or bubblewrap is missing without ``unsafe`` (all checked
+        before any notebook runs).
     """
     root = Path(folder)
     if not root.is_dir():
-        raise ValueError(f"`folder` {root} is not a folder of notebooks")
+        raise GradeError(f"`folder` {root} is not a folder of notebooks")
     if out is not None and Path(out).is_dir():
-        raise ValueError(f"`out` {out} is a folder; give the CSV file to write, e.g. "
+        raise GradeError(f"`out` {out} is a folder; give the CSV file to write, e.g. "
                          f"{Path(out) / 'grades.csv'}")
-    timeout = as_scalar("timeout", timeout, positive=True, unit="s")
-    cell_timeout = as_scalar("cell_timeout", cell_timeout, positive=True, unit="s")
-    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
-        raise ValueError(f"`jobs` must be a whole number of at least 1, got {jobs!r}")
+    try:
+        timeout = as_scalar("timeout", timeout, positive=True, unit="s")
+        cell_timeout = as_scalar("cell_timeout", cell_timeout, positive=True, unit="s")
+        memory = as_scalar("memory", memory, positive=True, unit="bytes")
+    except ValueError as exc:
+        raise GradeError(str(exc)) from None
+    for what, value in (("jobs", jobs), ("processes", processes)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise GradeError(f"`{what}` must be a whole number of at least 1, got {value!r}")
     jobs = int(jobs)
+    if not unsafe:
+        try:
+            _sandbox.check()
+        except _sandbox.SandboxUnavailable as exc:
+            raise GradeError(str(exc)) from None
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                             or seed < 0):
+        raise GradeError(f"`seed` must be a non-negative whole number, got {seed!r}")
+    hidden = (root.resolve(),) + ((Path(out).resolve().parent,) if out is not None else ())
     say = log or (lambda _line: None)
     paths = _submissions(root)
     t0 = time.monotonic()
     say(f"grading {len(paths)} notebook{'s' if len(paths) != 1 else ''} in {root} "
-        f"(time limit {timeout:g} s per notebook, {cell_timeout:g} s per cell)")
+        f"(time limit {timeout:g} s per notebook, {cell_timeout:g} s per cell; "
+        + ("UNSAFE: no sandbox, submissions run with your rights)" if unsafe else
+           f"sandboxed: no network, {memory / 2**30:g} GiB, {processes} processes)"))
     width = len(str(len(paths)))
     done = 0
+    cases = Cases(seed)
 
     def one(path: Path) -> NotebookGrade:
-        return grade_notebook(path, root, timeout=timeout, cell_timeout=cell_timeout)
+        return grade_notebook(path, root, timeout=timeout, cell_timeout=cell_timeout,
+                              cases=cases, unsafe=unsafe, memory=int(memory),
+                              processes=int(processes), hidden=hidden)
 
     def progress(g: NotebookGrade) -> None:
         nonlocal done
@@ -440,18 +721,21 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
             f"in {g.seconds:.1f} s{flag}")
 
     grades: list[NotebookGrade] = []
-    if int(jobs) == 1:
-        for path in paths:
-            g = one(path)
-            progress(g)
-            grades.append(g)
-    else:
-        with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
-            futures = [pool.submit(one, p) for p in paths]
-            for fut in futures:
-                g = fut.result()
+    try:
+        if int(jobs) == 1:
+            for path in paths:
+                g = one(path)
                 progress(g)
                 grades.append(g)
+        else:
+            with ThreadPoolExecutor(max_workers=int(jobs)) as pool:
+                futures = [pool.submit(one, p) for p in paths]
+                for fut in futures:
+                    g = fut.result()
+                    progress(g)
+                    grades.append(g)
+    finally:
+        cases.cleanup()
 
     rows = [row for g in grades for row in g.rows]
     if out is not None:
