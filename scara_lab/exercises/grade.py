@@ -39,6 +39,7 @@ write anything the grader can.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -183,7 +184,7 @@ def _zero_rows(notebook: str, names: tuple[str, ...], message: str) -> list[dict
              "max_points": EXERCISES[n].max_points, "message": message} for n in names]
 
 
-def _kernel_manager_class(command: list[str], ipc: Path):
+def _kernel_manager_class(command: list[str], ipc: Path, uid: int | None = None):
     """An async kernel manager that starts ``command`` (the graded kernel, maybe sandboxed),
     talking over Unix sockets in ``ipc`` (the sandbox has no network)."""
     from jupyter_client.kernelspec import KernelSpec, KernelSpecManager
@@ -211,6 +212,10 @@ def _kernel_manager_class(command: list[str], ipc: Path):
         @default("connection_file")
         def _default_connection_file(self):
             return str(ipc / "connection.json")
+
+        def write_connection_file(self, **kwargs):
+            super().write_connection_file(**kwargs)
+            _sandbox.hand_over(Path(self.connection_file), uid)
 
     return _GradedKernelManager
 
@@ -393,8 +398,11 @@ def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = Non
     work = Path(tempfile.mkdtemp(prefix="scara_grade_"))
     ipc = Path(tempfile.mkdtemp(prefix="scara_ipc_"))
     try:
-        return _run(nb, rel, names, work, ipc, start, timeout, cell_timeout, startup_timeout,
-                    cases, unsafe, memory, processes, tuple(hidden))
+        with (contextlib.nullcontext(None) if unsafe else _sandbox.sandbox_user()) as uid:
+            _sandbox.hand_over(work, uid)
+            _sandbox.hand_over(ipc, uid)
+            return _run(nb, rel, names, work, ipc, start, timeout, cell_timeout,
+                        startup_timeout, cases, unsafe, memory, processes, tuple(hidden), uid)
     finally:
         shutil.rmtree(work, ignore_errors=True)
         shutil.rmtree(ipc, ignore_errors=True)
@@ -403,7 +411,7 @@ def grade_notebook(path: str | os.PathLike, root: str | os.PathLike | None = Non
 
 
 def _command(names: tuple[str, ...], work: Path, ipc: Path, unsafe: bool, memory: int,
-             processes: int, hidden: tuple[Path, ...]) -> list[str]:
+             processes: int, hidden: tuple[Path, ...], uid: int | None) -> list[str]:
     inner = [sys.executable, "-m", "scara_lab.exercises._graded_kernel"]
     for exercise, shortcut in shortcuts_of(names):
         inner += ["--block", f"{exercise}={shortcut.target}"]
@@ -411,12 +419,13 @@ def _command(names: tuple[str, ...], work: Path, ipc: Path, unsafe: bool, memory
         return inner + ["-f", "{connection_file}"]
     inner += ["--memory", str(int(memory)), "--processes", str(int(processes)),
               "-f", "{connection_file}"]
-    return _sandbox.kernel_command(inner, work=work, ipc=ipc, hidden=list(hidden))
+    return _sandbox.kernel_command(inner, work=work, ipc=ipc, hidden=list(hidden), uid=uid)
 
 
 def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start: float,
          timeout: float, cell_timeout: float, startup_timeout: float, cases: Cases,
-         unsafe: bool, memory: int, processes: int, hidden: tuple[Path, ...]) -> NotebookGrade:
+         unsafe: bool, memory: int, processes: int, hidden: tuple[Path, ...],
+         uid: int | None) -> NotebookGrade:
     import nbformat
     from nbclient.exceptions import DeadKernelError
     from nbclient.util import run_sync
@@ -451,7 +460,7 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start
         record_timing=False,
         shutdown_kernel="immediate",
         kernel_manager_class=_kernel_manager_class(
-            _command(names, work, ipc, unsafe, memory, processes, hidden), ipc),
+            _command(names, work, ipc, unsafe, memory, processes, hidden, uid), ipc, uid),
         resources={"metadata": {"path": str(work)}},
         on_cell_error=on_error,
     )
@@ -539,6 +548,8 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start
                 here = work / ".cases" / name
                 if any(folder.iterdir()):
                     shutil.copytree(folder, here)
+                    for item in [here, *here.rglob("*")]:
+                        _sandbox.hand_over(item, uid)
                 code = (f'__import__("scara_lab.exercises._kernel", fromlist=["run"])'
                         f'.run({name!r}, {_payload(parts, str(folder), str(here))!r})')
                 check = nbformat.v4.new_code_cell(code)
