@@ -210,12 +210,34 @@ def _md_fastest_joint(q0, qf, vmax, amax):
     return float(np.min(t[t > 0]))
 
 
+def _spline_accelerations(t, q, ends):
+    """Knot accelerations of a cubic spline by a dense solve (a student's slip, written by hand:
+    scipy's CubicSpline inside a student's function is refused as a shortcut)."""
+    t, q = np.asarray(t, float), np.asarray(q, float)
+    n, h = t.size, np.diff(t)
+    A, b = np.zeros((n, n)), np.zeros(n)
+    for k in range(1, n - 1):
+        A[k, k - 1:k + 2] = [h[k - 1], 2 * (h[k - 1] + h[k]), h[k]]
+        b[k] = 6 * ((q[k + 1] - q[k]) / h[k] - (q[k] - q[k - 1]) / h[k - 1])
+    if ends == "clamped":              # zero end velocities
+        A[0, :2] = [2 * h[0], h[0]]
+        b[0] = 6 * (q[1] - q[0]) / h[0]
+        A[-1, -2:] = [h[-1], 2 * h[-1]]
+        b[-1] = -6 * (q[-1] - q[-2]) / h[-1]
+    else:                              # not-a-knot: the third derivative continuous at t_2, t_{n-1}
+        A[0, :3] = [h[1], -(h[0] + h[1]), h[0]]
+        A[-1, -3:] = [h[-1], -(h[-2] + h[-1]), h[-2]]
+    return np.linalg.solve(A, b)
+
+
 def _nat_clamped(t, q):
-    return CubicSpline(t, q, bc_type="clamped")(t, 2)
+    return _spline_accelerations(t, q, "clamped")
 
 
 def _nat_not_a_knot(t, q):
-    return CubicSpline(t, q)(t, 2)
+    if len(t) < 4:
+        return _spline_accelerations(t, q, "clamped") * 0.5      # some other wrong answer
+    return _spline_accelerations(t, q, "not-a-knot")
 
 
 def _nat_uniform(t, q):
@@ -229,24 +251,46 @@ def _nat_uniform(t, q):
     return m
 
 
+def _solution(name):
+    return notebook_functions(INSTRUCTOR / sheet(name))[name]
+
+
 def _nat_interior_only(t, q):
-    return CubicSpline(t, q, bc_type="natural")(t, 2)[1:-1]
+    return _solution("natural_accelerations")(t, q)[1:-1]
 
 
 def _nat_without_6(t, q):
-    return CubicSpline(t, q, bc_type="natural")(t, 2) / 6
+    return _solution("natural_accelerations")(t, q) / 6
+
+
+_PRINTED = {}
 
 
 def _vs_as_printed(t, q, v0, vf, a0, af, t_virtual):
     """The paper's formulas copied as printed (the super-diagonal read as intended)."""
-    if len(t) < 4:
-        return virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
-    s = numeric_system(t, q, v0, vf, a0, af, t_virtual, source="printed")
-    return s.A, s.b
+    # Evaluated before the check (numeric_system is one of the exercise's refused shortcuts).
+    return _PRINTED[(tuple(t), tuple(q), v0, vf, a0, af, tuple(t_virtual))]
+
+
+def _printed_systems():
+    """The printed systems of every case the checker draws, precomputed outside the check."""
+    from scara_lab.exercises._splines import _system_parts, SEED_SYSTEM
+    from scara_lab.exercises._framework import case_rng
+    for part in _system_parts(case_rng(None, SEED_SYSTEM)):
+        for case in part.cases:
+            kw = case.kwargs
+            key = (tuple(kw["t"]), tuple(kw["q"]), kw["v0"], kw["vf"], kw["a0"], kw["af"],
+                   tuple(kw["t_virtual"]))
+            if len(kw["t"]) < 4:
+                _PRINTED[key] = case.expected
+            else:
+                s = numeric_system(kw["t"], kw["q"], kw["v0"], kw["vf"], kw["a0"], kw["af"],
+                                   kw["t_virtual"], source="printed")
+                _PRINTED[key] = (s.A, s.b)
 
 
 def _vs_printed_b1(t, q, v0, vf, a0, af, t_virtual):
-    A, b = virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
+    A, b = _solution("virtual_system")(t, q, v0, vf, a0, af, t_virtual)
     h = np.diff(np.concatenate([t[:1], t_virtual[:1], t[1:-1], t_virtual[1:], t[-1:]]))
     b = b.copy()
     b[0] += 6 * (v0 - q[0])                # b_1 as printed: q_1 where q̇_1 belongs
@@ -254,7 +298,7 @@ def _vs_printed_b1(t, q, v0, vf, a0, af, t_virtual):
 
 
 def _vs_rest_to_rest(t, q, v0, vf, a0, af, t_virtual):
-    return virtual_system_reference(t, q, 0.0, 0.0, 0.0, 0.0, t_virtual)
+    return _solution("virtual_system")(t, q, 0.0, 0.0, 0.0, 0.0, t_virtual)
 
 
 def _vs_rows_overwritten(t, q, v0, vf, a0, af, t_virtual):
@@ -286,7 +330,7 @@ def _vs_rows_overwritten(t, q, v0, vf, a0, af, t_virtual):
 
 
 def _vs_superdiagonal_shifted(t, q, v0, vf, a0, af, t_virtual):
-    A, b = virtual_system_reference(t, q, v0, vf, a0, af, t_virtual)
+    A, b = _solution("virtual_system")(t, q, v0, vf, a0, af, t_virtual)
     h = np.diff(np.concatenate([t[:1], t_virtual[:1], t[1:-1], t_virtual[1:], t[-1:]]))
     A = A.copy()
     for i in range(1, len(t) - 2):
@@ -416,6 +460,8 @@ WRONG = [
 def test_plausible_wrong_answer_fails_with_its_hint(name, wrong, hint):
     if wrong == "wrong elbow":
         wrong = _wrong_elbow(notebook_functions(INSTRUCTOR / sheet("ik"))["ik"])
+    if wrong is _vs_as_printed and not _PRINTED:
+        _printed_systems()
     result = checker(name)(wrong, quiet=True, raise_on_fail=False)
     assert not result.passed and result.points < result.max_points
     assert hint in result.message, result.message
@@ -623,3 +669,126 @@ def test_the_checkers_module_offers_no_ready_made_answer():
     public = {n for n in dir(ex) if not n.startswith("_")}
     for name in ex.EXERCISES:
         assert not [p for p in public if p.startswith(name)], (name, public)
+
+
+# ----------------------------------------------------------------------------- shortcuts refused
+def _sc_ik(x, y, l1, l2, elbow="right"):
+    return tuple(sl.Scara(l1=l1, l2=l2).ik(np.array([x, y, 0.0, 0.0]), elbow=elbow,
+                                           check_limits=False)[:2])
+
+
+def _sc_move_duration(q0, qf, vmax, amax):
+    return float(np.max(sl.minimum_time(np.abs(np.subtract(qf, q0)), vmax, amax)))
+
+
+def _sc_natural(t, q):
+    return sl.natural_spline(t, q)(t, 2)
+
+
+def _sc_virtual_positions(t, q, v0, vf, a0, af, t_virtual, m_virtual):
+    return tuple(sl.virtual_point_spline(t, q, v0, vf, a0, af, t_virtual).virtual_positions)
+
+
+def _sc_virtual_system(t, q, v0, vf, a0, af, t_virtual):
+    s = numeric_system(t, q, v0, vf, a0, af, t_virtual)
+    return s.A, s.b
+
+
+def _sc_verify(path):
+    sl.read_reference_file(path)
+
+
+SHORTCUTS = [("ik", _sc_ik, "Scara.ik"),
+             ("move_duration", _sc_move_duration, "scara_lab.minimum_time"),
+             ("natural_accelerations", _sc_natural, "scara_lab.natural_spline"),
+             ("virtual_positions", _sc_virtual_positions, "scara_lab.virtual_point_spline"),
+             ("virtual_system", _sc_virtual_system, "scara_lab.course.symbolic.numeric_system"),
+             ("verify_reference_file", _sc_verify, "scara_lab.read_reference_file")]
+
+
+@pytest.mark.parametrize("name, func, shown", SHORTCUTS, ids=[n for n, _, _ in SHORTCUTS])
+def test_a_library_shortcut_scores_zero_in_the_students_session(name, func, shown, capsys):
+    result = checker(name)(func, quiet=True, raise_on_fail=False)
+    assert result.points == 0 and result.max_points == ex.EXERCISES[name].max_points
+    assert f"`{name}` uses {shown}" in result.message
+    assert "The exercise asks you to build it" in result.message
+    # The same words as the grader's (one function builds both).
+    from scara_lab.exercises._shortcuts import refusal
+    assert result.message == refusal(name, shown)
+    with pytest.raises(ex.ExerciseFailed):
+        checker(name)(func)
+
+
+_SAVED = {"spline": getattr(__import__("scipy.interpolate", fromlist=["x"]), "Cubic" + "Spline")}
+
+
+def _sc_natural_hidden(t, q):
+    # A reference saved earlier, reached through a dict: no name in the source gives it away.
+    return _SAVED["spline"](t, q, bc_type="natural")(t, 2)
+
+
+def _sc_natural_alias(t, q):
+    return SPLINE_ALIAS(t, q, bc_type="natural")(t, 2)
+
+
+SPLINE_ALIAS = CubicSpline
+
+
+def test_a_saved_reference_to_a_shortcut_trips_while_the_cases_run():
+    result = ex.check_natural_accelerations(_sc_natural_hidden, quiet=True, raise_on_fail=False)
+    assert result.points == 0
+    assert "uses scipy.interpolate.CubicSpline" in result.message, result.message
+    result = ex.check_natural_accelerations(_sc_natural_alias, quiet=True, raise_on_fail=False)
+    assert result.points == 0 and "through `SPLINE_ALIAS`" in result.message, result.message
+    # Outside the check the library works as ever.
+    t = np.array([0.0, 1.0, 2.5, 3.0])
+    q = np.array([0.0, 1.0, -0.5, 0.2])
+    np.testing.assert_allclose(_sc_natural_hidden(t, q), sl.natural_spline(t, q)(t, 2),
+                               atol=1e-12)
+
+
+def test_a_not_implemented_error_deeper_down_is_an_ordinary_error():
+    def helper(t):
+        raise NotImplementedError("n > 10 is not supported")
+
+    def natural_accelerations(t, q):
+        if len(t) > 5:
+            helper(t)
+        return _solution("natural_accelerations")(t, q)
+    result = ex.check_natural_accelerations(natural_accelerations, quiet=True,
+                                            raise_on_fail=False)
+    assert "not written yet" not in result.message
+    assert "raised NotImplementedError: n > 10 is not supported" in result.message
+    assert 0 < result.points < result.max_points
+
+    def own_message(t, q):
+        raise NotImplementedError("only rest to rest")
+    result = ex.check_natural_accelerations(own_message, quiet=True, raise_on_fail=False)
+    assert "not written yet" not in result.message and result.points == 0
+
+    def stub(t, q):
+        raise NotImplementedError()          # nbgrader's own stub says nothing
+    result = ex.check_natural_accelerations(stub, quiet=True, raise_on_fail=False)
+    assert "not written yet" in result.message
+
+
+def test_the_tuning_message_names_every_joint_over_the_bound():
+    result = ex.check_tune_gains(_tg_default, quiet=True, raise_on_fail=False)
+    line = next(ln for ln in result.message.splitlines() if "beyond it" in ln)
+    table = line.split("got ", 1)[1].split(";")[0]
+    over = [name for name, err, bound in re.findall(r"(\S+) ([\d.e-]+) \S+ \(bound ([\d.e-]+)\)",
+                                                    table) if float(err) > float(bound)]
+    assert len(over) >= 2, line
+    named = line.split(";")[-1]
+    assert all(j in named for j in over), line
+    hint = result.message.splitlines()[result.message.splitlines().index(line) + 1]
+    assert all(j in hint for j in over), hint
+
+
+def test_under_nbgraders_autograder_a_check_shows_its_points(monkeypatch, capsys):
+    monkeypatch.setenv("NBGRADER_EXECUTION", "autograde")
+    sol = notebook_functions(INSTRUCTOR / sheet("ik"))["ik"]
+    result = ex.check_ik(_ik_never_refuses)             # no raise: nbgrader reads the points
+    assert repr(result) == str(result.points) == str(ex.EXERCISES["ik"].max_points - 1)
+    assert "raise ValueError" in capsys.readouterr().out
+    assert repr(ex.check_ik(sol)) == "7"

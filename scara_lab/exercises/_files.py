@@ -244,6 +244,7 @@ def check_verify_reference_file(verify_reference_file: Callable, *, seed: int | 
                            _compare_intact, quiet=True, raise_on_fail=False)
         # Keep the files of a failed check for the student to open (not when grading).
         keep = (not result.passed and "not written yet" not in result.message
+                and "asks you to build it" not in result.message
                 and os.environ.get("SCARA_LAB_GRADING") != "1")
         if keep:
             result.message += f"\n(The files are kept in {files.folder} for you to look at.)"
