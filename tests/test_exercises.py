@@ -567,6 +567,25 @@ def test_student_versions_hold_no_solution(path):
     assert stubs == len(student.metadata["scara_lab"]["exercises"])
 
 
+def test_instructor_notebooks_carry_nbgrader_metadata():
+    from nbgrader.nbgraderformat import MetadataValidator
+    for stem, names in ex.NOTEBOOKS.items():
+        nb = nbformat.read(INSTRUCTOR / f"{stem}.ipynb", as_version=4)
+        MetadataValidator().validate_nb(nb)              # what nbgrader itself checks
+        meta = [c.metadata.get("nbgrader", {}) for c in nb.cells]
+        solutions = {m["grade_id"] for m, c in zip(meta, nb.cells) if m.get("solution")}
+        grades = {m["grade_id"]: m["points"] for m in meta if m.get("grade")}
+        assert solutions == set(names), stem
+        assert grades == {f"check_{n}": ex.EXERCISES[n].max_points for n in names}, stem
+        for m, c in zip(meta, nb.cells):
+            if m.get("solution"):
+                assert rel.BEGIN in c.source and not m.get("locked")
+            if m.get("grade"):               # a check cell: locked, so autograding restores it
+                assert m["locked"] and c.source.strip() == f"{m['grade_id']}({m['grade_id'][6:]})"
+            if c.cell_type == "markdown" or c is nb.cells[0]:
+                assert m.get("locked"), (stem, c.source[:40])
+
+
 def test_instructor_check_cells_must_pass():
     for path in INSTRUCTOR.glob("*.ipynb"):
         for cell in nbformat.read(path, as_version=4).cells:
@@ -588,7 +607,7 @@ def test_student_version_keeps_the_signature_and_indentation():
     out = rel.student_version(nb, "t.ipynb")
     assert out.cells[0].source == ("class Holder:\n    def f(self, x):\n        '''doc'''\n"
                                    "        # YOUR CODE HERE\n"
-                                   '        raise NotImplementedError("write your code here")')
+                                   '        raise NotImplementedError("write your code here")\n')
     assert "raises-exception" in out.cells[2].metadata["tags"]
     assert "tags" not in out.cells[1].metadata
     assert out.metadata["scara_lab"]["exercises"] == ["ik"]

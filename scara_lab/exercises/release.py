@@ -1,4 +1,4 @@
-"""Student versions of the instructor's exercise notebooks.
+"""Student versions of the instructor's exercise notebooks, through nbgrader's own clearing.
 
 The instructor writes each solution between nbgrader's markers, inside a
 function whose signature stays outside them::
@@ -9,8 +9,10 @@ function whose signature stays outside them::
         ...
         ### END SOLUTION
 
-:func:`student_version` replaces every such block by a stub at the marker's
-indentation, so that the cell is still valid Python::
+:func:`student_version` checks the markers (an unbalanced one is named by
+cell and line), then lets nbgrader's ``ClearSolutions`` replace every block
+by a stub at the marker's indentation, so that the cell is still valid
+Python::
 
     def ik(x, y, l1, l2, elbow="right"):
         \"\"\"...\"\"\"
@@ -21,7 +23,10 @@ clears outputs and execution counts, records the sheet's exercises in the
 notebook's metadata, and tags the cells that call a student's function (the
 check cells, the try-it cells) ``raises-exception``, so that "Run All" in
 JupyterLab goes on past an exercise not done yet.  In markdown cells a
-solution block becomes ``YOUR ANSWER HERE``.
+solution block becomes ``YOUR ANSWER HERE``.  The cells keep their nbgrader
+metadata (solution, grade and locked cells), so that the sheets also work
+with nbgrader as they are (``nbgrader generate_assignment`` on ``instructor/``
+gives the same student version, with nbgrader's checksums).
 """
 
 from __future__ import annotations
@@ -57,32 +62,39 @@ def default_source() -> Path:
     return Path(__file__).resolve().parents[2] / "instructor"
 
 
-def _replace_blocks(source: str, where: str, markdown: bool) -> tuple[str, int]:
-    """Replace each solution block of one cell; return the new source and the count."""
-    lines = source.splitlines()
-    out: list[str] = []
+def _check_blocks(source: str, where: str) -> int:
+    """The number of solution blocks of one cell; unbalanced markers named by line."""
     inside = False
     begin_line = 0
     blocks = 0
-    for number, line in enumerate(lines, start=1):
+    for number, line in enumerate(source.splitlines(), start=1):
         text = line.strip()
         if text == BEGIN:
             if inside:
                 raise ReleaseError(f"{where}, line {number}: `{BEGIN}` inside the solution block "
                                    f"opened on line {begin_line}; close it with `{END}` first")
             inside, begin_line = True, number
-            indent = line[: len(line) - len(line.lstrip())]
-            out.extend([MARKDOWN_STUB] if markdown else [indent + s for s in STUB])
             blocks += 1
         elif text == END:
             if not inside:
                 raise ReleaseError(f"{where}, line {number}: `{END}` without a `{BEGIN}` before it")
             inside = False
-        elif not inside:
-            out.append(line)
     if inside:
         raise ReleaseError(f"{where}, line {begin_line}: `{BEGIN}` is never closed by `{END}`")
-    return "\n".join(out), blocks
+    return blocks
+
+
+def _clear_solutions(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    """nbgrader's ClearSolutions with this course's stubs."""
+    try:
+        from nbgrader.preprocessors import ClearSolutions
+    except ImportError:  # pragma: no cover - nbgrader is pinned in environment.txt
+        raise ReleaseError("release needs nbgrader (pip install nbgrader)") from None
+    clear = ClearSolutions(code_stub={"python": "\n".join(STUB)}, text_stub=MARKDOWN_STUB,
+                           begin_solution_delimeter=BEGIN, end_solution_delimeter=END,
+                           enforce_metadata=False)
+    out, _ = clear.preprocess(nb, {})
+    return out
 
 
 def _defined_functions(source: str) -> set[str]:
@@ -137,14 +149,20 @@ def student_version(nb: nbformat.NotebookNode, name: str = "notebook") -> nbform
         of an unknown exercise, or a notebook without any solution.
     """
     out = copy.deepcopy(nb)
+    blocks_of = []
+    for index, cell in enumerate(out.cells):
+        blocks_of.append(_check_blocks(cell.source, f"{name}: cell {index + 1}")
+                         if cell.cell_type in ("code", "markdown") else 0)
+    total = sum(blocks_of)
+    if not total:
+        raise ReleaseError(f"{name}: no `{BEGIN}` … `{END}` block: nothing to release")
+    out = _clear_solutions(out)
     functions: set[str] = set()
-    total = 0
     for index, cell in enumerate(out.cells):
         where = f"{name}: cell {index + 1}"
         if cell.cell_type not in ("code", "markdown"):
             continue
-        source, blocks = _replace_blocks(cell.source, where, cell.cell_type == "markdown")
-        total += blocks
+        source, blocks = cell.source, blocks_of[index]
         if cell.cell_type == "code":
             if blocks:
                 try:
@@ -160,10 +178,6 @@ def student_version(nb: nbformat.NotebookNode, name: str = "notebook") -> nbform
             cell.execution_count = None
             for key in ("execution", "collapsed", "scrolled"):
                 cell.metadata.pop(key, None)
-        else:
-            cell.source = source
-    if not total:
-        raise ReleaseError(f"{name}: no `{BEGIN}` … `{END}` block: nothing to release")
 
     exercises = sheet_exercises(out)
     unknown = [e for e in exercises if e not in EXERCISES]
