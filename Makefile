@@ -7,7 +7,7 @@ PYTEST := $(PY) -m pytest -p no:cacheprovider
 NBVAL  := --nbval-lax --nbval-current-env --nbval-cell-timeout=120
 export MPLBACKEND ?= Agg
 
-.PHONY: lab test test-unit test-notebooks test-browser bench chromium venv clean
+.PHONY: lab test test-unit test-notebooks test-browser bench chromium bubblewrap venv clean
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -33,12 +33,23 @@ chromium:
 	  fi; \
 	fi
 
+## Debian's bubblewrap, the sandbox of the homework grader (installed when missing and we are root)
+bubblewrap:
+	@if ! command -v bwrap >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian's bubblewrap for the grader's sandbox"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq bubblewrap > /dev/null; \
+	  else \
+	    echo "bubblewrap is missing and this is not root: the sandbox tests will skip"; \
+	  fi; \
+	fi
+
 ## make test: unit tests, browser tests, then every notebook under nbval; fails when no test ran
-test: $(STAMP) chromium
+test: $(STAMP) chromium bubblewrap
 	$(PYTEST) tests
 	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb notebooks/exercises instructor
 
-test-unit: $(STAMP)
+test-unit: $(STAMP) bubblewrap
 	$(PYTEST) tests -m "not browser"
 
 test-notebooks: $(STAMP)
