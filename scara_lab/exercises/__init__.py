@@ -24,7 +24,15 @@ The exercises (:data:`EXERCISES`; sheet, points):
   bound on the simulated robot (sheet 4, 5)
 
 The cases are random but fixed (``seed=`` draws another set), so a failing
-case stays the same while the student works on it.
+case stays the same while the student works on it.  Each exercise declares
+the library functions that would solve it in one call
+(:attr:`Exercise.shortcuts`); a function that uses one scores 0, with a
+message that says what the exercise asks to build.
+
+The grader (:mod:`scara_lab.exercises.grade`) draws its own cases from a
+secret seed, runs each submission in a sandboxed kernel
+(:mod:`scara_lab.exercises._sandbox`), takes back only what the student's
+function returned, and judges it in its own process with the same code.
 
 The instructor versions (``instructor/``) hold the solutions between
 ``### BEGIN SOLUTION`` and ``### END SOLUTION``; from the command line::
@@ -39,13 +47,14 @@ from ._control import check_tune_gains
 from ._files import check_verify_reference_file
 from ._framework import CheckResult, ExerciseFailed
 from ._kinematics import check_ik, check_move_duration
-from ._registry import EXERCISES, NOTEBOOKS, Exercise
+from ._registry import EXERCISES, NOTEBOOKS, Exercise, Shortcut
 from ._splines import check_natural_accelerations, check_virtual_positions, check_virtual_system
 
 __all__ = [
     "CheckResult",
     "ExerciseFailed",
     "Exercise",
+    "Shortcut",
     "EXERCISES",
     "NOTEBOOKS",
     "check_ik",

@@ -10,8 +10,10 @@ kernel, and everything it starts,
   ``/tmp`` writable, and nothing else of the machine: not the course's
   ``instructor/`` folder, not the other submissions, not the grader's output,
   not the home folders, not the grader's environment variables;
-- runs as an unprivileged user (``nobody`` when the grader is root), in its
-  own PID namespace, with no capabilities, in a session of its own: when the notebook's grading ends, its first process ends and the
+- runs as an unprivileged user (one of :data:`UID_RANGE`, each sandbox its
+  own, when the grader is root; else the grader's own user in a user
+  namespace), in its own PID namespace, with no capabilities and no way to
+  gain any, in a session of its own: when the notebook's grading ends, its first process ends and the
   kernel takes every process of the namespace with it (also one started with
   ``start_new_session=True``); ``--die-with-parent`` does the same if the
   grader itself dies;
