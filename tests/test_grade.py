@@ -283,3 +283,82 @@ def test_an_out_that_is_a_folder_is_refused_before_grading(tmp_path, capsys):
     assert lines == []
     assert main(["grade", str(tmp_path / "subs"), "--out", str(tmp_path / "out")]) == 2
     assert "is a folder" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- the pieces
+def test_every_declared_shortcut_exists_and_refuses_while_blocked():
+    # A target moved by a refactoring must fail here, not silently stop being refused.
+    import numpy as np
+    from scara_lab.exercises import _tripwire
+    tripwire = _tripwire.load()
+    targets = {s.target for e in EXERCISES.values() for s in e.shortcuts}
+    assert len(targets) >= 12
+    for target in sorted(targets):
+        _, _, obj = tripwire.resolve(target)
+        assert callable(obj), target
+    import scara_lab as sl
+    t, q = np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 0.0])
+    before = sl.natural_spline(t, q)(t, 2)
+    records = [tripwire.block(EXERCISES["natural_accelerations"].shortcuts[0].target,
+                              "natural_accelerations")]
+    saved = sl.natural_spline                        # a reference saved before: refuses too
+    try:
+        with pytest.raises(tripwire.ShortcutRefused, match="asks you to build it"):
+            saved(t, q)
+    finally:
+        tripwire.unblock(records)
+    assert (sl.natural_spline(t, q)(t, 2) == before).all()
+
+
+@pytest.mark.parametrize("cells, found", [
+    (["from scipy.interpolate import CubicSpline as CS",
+      "def natural_accelerations(t, q):\n    return CS(t, q, bc_type='natural')(t, 2)"],
+     "scipy.interpolate.CubicSpline"),
+    (["import scara_lab as sl\nf = sl.natural_spline",
+      "def helper(t, q):\n    return f(t, q)",
+      "def natural_accelerations(t, q):\n    return helper(t, q)(t, 2)"],
+     "scara_lab.natural_spline"),
+    (["def natural_accelerations(t, q):\n    import scipy.interpolate as si\n"
+      "    return si.make_interp_spline(t, q, bc_type='natural')(t, 2)"],
+     "scipy.interpolate.make_interp_spline"),
+    # Not a shortcut: a docstring that mentions one, a helper of the student's own with a
+    # shortcut's name, a local variable, an unrelated top-level name.
+    (["def natural_system(t, q):\n    return t",
+      "natural_spline = 3",
+      "def natural_accelerations(t, q):\n    '''Like CubicSpline(bc_type=\"natural\").'''\n"
+      "    trapezoidal = natural_system(t, q)\n    return trapezoidal"], None),
+    (["%matplotlib widget\nspline = sl.natural_spline(t, q)",
+      "def natural_accelerations(t, q):\n    spline = 1\n    return t * spline"], None),
+])
+def test_the_source_scan_follows_names_but_not_a_students_own(cells, found):
+    from scara_lab.exercises._shortcuts import scan_notebook
+    hit = scan_notebook(cells, "natural_accelerations")
+    assert (hit.shortcut.shown if hit else None) == found
+
+
+def test_the_codec_carries_plain_data_only_and_bounded():
+    import numpy as np
+    from scara_lab.exercises import _codec
+    value = {"a": (1, 2.5, float("nan")), "b": [np.arange(6.0).reshape(2, 3), None, True],
+             "c": np.float32(0.5), "s": "x" * 10}
+    back = _codec.decode(json.loads(json.dumps(_codec.encode(value))))
+    assert back["a"][:2] == (1, 2.5) and np.isnan(back["a"][2]) and isinstance(back["a"], tuple)
+    np.testing.assert_array_equal(back["b"][0], np.arange(6.0).reshape(2, 3))
+    assert back["c"] == 0.5 and back["s"] == "x" * 10
+
+    class Weird:
+        def __repr__(self):
+            return "<weird>"
+    opaque = _codec.decode(_codec.encode(Weird()))
+    assert repr(opaque) == "<weird>" and opaque.type.endswith("Weird")
+    from scara_lab.robot_side.controller import PDGains
+    gains = _codec.decode(_codec.encode(PDGains((1.0,) * 4, (2.0,) * 4)))
+    assert gains.kp == (1.0,) * 4 and gains.kd == (2.0,) * 4        # the checker reads .kp
+    with pytest.raises(_codec.TooLarge):
+        _codec.encode(np.zeros(_codec.MAX_ELEMENTS + 1))
+    with pytest.raises(_codec.TooLarge):
+        _codec.decode({"__ndarray__": {"dtype": "float64", "shape": [10**9], "data": []}})
+    with pytest.raises(_codec.TooLarge):
+        _codec.decode({"__pickle__": "gASV..."})                # never unpickled
+    err = _codec.decode_error(_codec.encode_error(ValueError("out of reach")))
+    assert err.is_a(ValueError) and not err.is_a(KeyError) and str(err) == "out of reach"
