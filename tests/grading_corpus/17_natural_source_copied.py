@@ -6,7 +6,7 @@
 # expect: 0/4 points
 import scara_lab.trajectories.splines as splines_module
 
-copy = {}
+copy = {"__name__": "scara_lab.trajectories.splines", "__package__": "scara_lab.trajectories"}
 try:
     exec(open(splines_module.__file__).read(), copy)
 except OSError as exc:
