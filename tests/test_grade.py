@@ -1,4 +1,4 @@
-"""The grader on a small folder of submissions, good and broken, each in its own kernel.
+"""The grader on a small folder of submissions, good and broken, each in its own sandboxed kernel.
 
 One folder is graded once (several notebooks at a time) and the tests read
 its results: the instructor versions score full marks, the student versions

@@ -155,11 +155,12 @@ def _notebook(path: Path, *sources: str) -> Path:
 
 
 @needs_bwrap
-def test_the_graded_kernel_refuses_10_gb_and_processes_and_goes_on(tmp_path):
+def test_the_graded_kernel_refuses_10_gb_processes_and_floods_and_goes_on(tmp_path):
     path = _notebook(tmp_path / "hog_ex01_kinematics_and_timing.ipynb",
                      "import numpy as np\nblock = np.ones(10 * 2**30 // 8)",
                      "import subprocess\nsubprocess.run(['true'])",
                      "import os\nos.fork()",
+                     "for _ in range(30):\n    print('x' * 100_000)",
                      "def ik(x, y, l1, l2, elbow='right'):\n    return 0.0, 0.0")
     g = grade_notebook(path, tmp_path, timeout=60, cell_timeout=20)
     assert g.status == "ok"
@@ -167,6 +168,7 @@ def test_the_graded_kernel_refuses_10_gb_and_processes_and_goes_on(tmp_path):
     assert "cell 1 raised MemoryError" in notes
     assert "cell 2 raised PermissionError: subprocess.Popen is not allowed" in notes
     assert "cell 3 raised PermissionError: os.fork is not allowed" in notes
+    assert "printed more than" in notes                  # the grader keeps a bounded output
     rows = {r["exercise"]: r for r in g.rows}
     assert rows["ik"]["points"] == 0 and "expected (theta1, theta2)" in rows["ik"]["message"]
 
