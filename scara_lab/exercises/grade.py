@@ -71,6 +71,7 @@ __all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "grade", "grade_no
 COLUMNS = ("notebook", "exercise", "points", "max_points", "message")
 TIMEOUT_ENAME = "GraderTimeout"
 _CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(")
+_DEF = re.compile(r"^def \w+\(", re.M)
 # Errors a student's notebook raises by design while an exercise is not done;
 # the checker's own message says all there is to say about them.
 _EXPECTED_ERRORS = {"ExerciseFailed", "NotImplementedError", TIMEOUT_ENAME, "ShortcutRefused"}
@@ -415,8 +416,9 @@ def _command(names: tuple[str, ...], work: Path, ipc: Path, unsafe: bool, memory
     inner = [sys.executable, "-m", "scara_lab.exercises._graded_kernel"]
     for exercise, shortcut in shortcuts_of(names):
         inner += ["--block", f"{exercise}={shortcut.target}"]
-    if unsafe:
-        return inner + ["-f", "{connection_file}"]
+    if unsafe:     # no sandbox; the memory limit still holds (the process limit would count
+        # every process of the grader's user)
+        return inner + ["--memory", str(int(memory)), "-f", "{connection_file}"]
     inner += ["--memory", str(int(memory)), "--processes", str(int(processes)),
               "-f", "{connection_file}"]
     return _sandbox.kernel_command(inner, work=work, ipc=ipc, hidden=list(hidden), uid=uid)
@@ -524,6 +526,11 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start
                 for ename, evalue in _cell_errors(cell):
                     if ename not in _EXPECTED_ERRORS:
                         notes.append(f"cell {index + 1} raised {ename}: {evalue}"[:200])
+                    elif ename == "ShortcutRefused" and _DEF.search(cell.source):
+                        # A try-it line is welcome to call the library; in a cell that also
+                        # defines a function, the lines after it did not run.
+                        notes.append(f"cell {index + 1} stopped at a library function this "
+                                     f"sheet's grading refuses ({evalue})"[:300])
             if client.budget < 0:
                 notes.append(f"the notebook printed more than {OUTPUT_BUDGET} characters; the "
                              f"rest was not kept")
