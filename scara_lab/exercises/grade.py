@@ -71,7 +71,7 @@ __all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "grade", "grade_no
 COLUMNS = ("notebook", "exercise", "points", "max_points", "message")
 TIMEOUT_ENAME = "GraderTimeout"
 _CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(")
-_DEF = re.compile(r"^def \w+\(", re.M)
+_DEF = re.compile(r"^def (\w+)\(", re.M)
 # Errors a student's notebook raises by design while an exercise is not done;
 # the checker's own message says all there is to say about them.
 _EXPECTED_ERRORS = {"ExerciseFailed", "NotImplementedError", TIMEOUT_ENAME, "ShortcutRefused"}
@@ -526,9 +526,9 @@ def _run(nb: Any, rel: str, names: tuple[str, ...], work: Path, ipc: Path, start
                 for ename, evalue in _cell_errors(cell):
                     if ename not in _EXPECTED_ERRORS:
                         notes.append(f"cell {index + 1} raised {ename}: {evalue}"[:200])
-                    elif ename == "ShortcutRefused" and _DEF.search(cell.source):
+                    elif ename == "ShortcutRefused" and set(_DEF.findall(cell.source)) & set(names):
                         # A try-it line is welcome to call the library; in a cell that also
-                        # defines a function, the lines after it did not run.
+                        # defines an exercise's function, the lines after it did not run.
                         notes.append(f"cell {index + 1} stopped at a library function this "
                                      f"sheet's grading refuses ({evalue})"[:300])
             if client.budget < 0:
