@@ -225,20 +225,22 @@ def _bounded_client_class():
     from nbclient import NotebookClient
 
     class _BoundedClient(NotebookClient):
-        """Keeps at most :data:`OUTPUT_BUDGET` characters of the notebook's own output."""
+        """Keeps at most :data:`OUTPUT_BUDGET` characters of output (the answers aside)."""
 
         budget = OUTPUT_BUDGET
         checks_from = 10**9          # cells from this index on are the grader's checks
 
         def output(self, outs, msg, display_id, cell_index):
-            if cell_index < self.checks_from:
-                content = msg.get("content", {})
-                size = len(str(content.get("text", ""))) + sum(
-                    len(str(v)) for v in content.get("data", {}).values()) + sum(
-                    len(str(v)) for v in content.get("traceback", []))
-                self.budget -= size
-                if self.budget < 0:
-                    return None
+            content = msg.get("content", {})
+            data = content.get("data", {})
+            if cell_index >= self.checks_from and MIME in data:
+                return super().output(outs, msg, display_id, cell_index)   # the answers
+            size = len(str(content.get("text", ""))) + sum(
+                len(str(v)) for v in data.values()) + sum(
+                len(str(v)) for v in content.get("traceback", []))
+            self.budget -= size
+            if self.budget < 0:
+                return None
             return super().output(outs, msg, display_id, cell_index)
 
     return _BoundedClient
