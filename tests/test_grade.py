@@ -362,3 +362,13 @@ def test_the_codec_carries_plain_data_only_and_bounded():
         _codec.decode({"__pickle__": "gASV..."})                # never unpickled
     err = _codec.decode_error(_codec.encode_error(ValueError("out of reach")))
     assert err.is_a(ValueError) and not err.is_a(KeyError) and str(err) == "out of reach"
+
+
+def test_a_submission_cannot_leave_an_exercise_out_of_its_sheet(tmp_path):
+    from scara_lab.exercises.grade import expected_exercises
+    nb = _instructor(SHEET2)
+    nb.metadata["scara_lab"]["exercises"] = ["virtual_system"]          # edited by the student
+    assert expected_exercises(tmp_path / "submission.ipynb", nb) == NOTEBOOKS[SHEET2]
+    del nb.metadata["scara_lab"]
+    nb.cells = [c for c in nb.cells if "check_natural_accelerations(" not in c.source]
+    assert expected_exercises(tmp_path / "submission.ipynb", nb) == NOTEBOOKS[SHEET2]

@@ -5,8 +5,9 @@ For every ``*.ipynb`` under the folder (checkpoints skipped):
 1. Work out which exercises it should hold: from its file name (a released
    sheet's name, e.g. ``alice_ex01_kinematics_and_timing.ipynb``), else from
    ``metadata.scara_lab.exercises`` (written by ``release``), else from its
-   check cells, else every exercise of the course.  Their names and points
-   come from the grader's registry (:data:`scara_lab.exercises.EXERCISES`).
+   check cells, else every exercise of the course; a sheet named any way
+   brings in all its exercises.  Their names and points come from the
+   grader's registry (:data:`scara_lab.exercises.EXERCISES`).
 2. Read each exercise's function in the notebook's source, with the
    top-level definitions it refers to, for the library shortcuts that
    would solve it (:mod:`scara_lab.exercises._shortcuts`): a use scores 0.
@@ -63,7 +64,7 @@ from .._validate import as_scalar
 from . import _codec, _sandbox, _shortcuts
 from ._framework import FAIL_MARK, CheckResult, Outcome, Part, judge
 from ._kernel import MIME
-from ._registry import EXERCISES, exercises_in, shortcuts_of
+from ._registry import EXERCISES, NOTEBOOKS, exercises_in, shortcuts_of
 
 __all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "grade", "grade_notebook",
            "expected_exercises", "write_csv"]
@@ -159,24 +160,27 @@ class NotebookGrade:
 
 
 def expected_exercises(path: Path, nb: Any | None) -> tuple[str, ...]:
-    """Which exercises a submission should contain (see the module docstring)."""
+    """Which exercises a submission should contain (see the module docstring).
+
+    Whatever names a sheet (the file name, the metadata, a check cell) brings in
+    every exercise of that sheet: a submission cannot leave one out by editing
+    its metadata or deleting its check cell.
+    """
     names = exercises_in(path.stem)
     if names:
         return names
     if nb is not None:
         meta = nb.get("metadata", {}).get("scara_lab", {}).get("exercises")
-        if isinstance(meta, list):
-            known = tuple(n for n in meta if n in EXERCISES)
-            if known:
-                return known
-        found: list[str] = []
-        for cell in nb.get("cells", []):
-            if cell.get("cell_type") == "code":
-                for n in _CHECK_CALL.findall(str(cell.get("source", ""))):
-                    if n in EXERCISES and n not in found:
-                        found.append(n)
+        found: list[str] = [n for n in meta if n in EXERCISES] if isinstance(meta, list) else []
+        if not found:
+            for cell in nb.get("cells", []):
+                if cell.get("cell_type") == "code":
+                    for n in _CHECK_CALL.findall(str(cell.get("source", ""))):
+                        if n in EXERCISES and n not in found:
+                            found.append(n)
         if found:
-            return tuple(found)
+            sheets = list(dict.fromkeys(EXERCISES[n].notebook for n in found))
+            return tuple(n for sheet in sheets for n in NOTEBOOKS[sheet])
     return tuple(EXERCISES)
 
 
