@@ -44,11 +44,12 @@ def _trajectory(rng: np.random.Generator):
 class _Files:
     """The checker's files: written once, damaged copies, the library's verdict on each."""
 
-    def __init__(self, rng: np.random.Generator) -> None:
+    def __init__(self, rng: np.random.Generator, folder: Path | None = None) -> None:
         from ..controller_files import files  # the module of section 4 (imported when needed)
         self.files = files
         self.rng = rng
-        self.folder = Path(tempfile.mkdtemp(prefix="scara_check_files_"))
+        self.folder = Path(folder) if folder is not None else \
+            Path(tempfile.mkdtemp(prefix="scara_check_files_"))
         self.count = 0
 
     def original(self) -> bytes:
@@ -180,6 +181,11 @@ def _compare_intact(case: Case, got: Any) -> Mismatch | None:
                     "return None for an intact file; raise ControllerFileError for a damaged one.")
 
 
+def build_parts(rng: np.random.Generator, folder: Path) -> list[Part]:
+    """The cases, their files written into ``folder`` (the grader's way)."""
+    return _parts(_Files(rng, folder))
+
+
 def _parts(files: _Files) -> list[Part]:
     intact = []
     for k in range(6):
@@ -238,6 +244,7 @@ def check_verify_reference_file(verify_reference_file: Callable, *, seed: int | 
                            _compare_intact, quiet=True, raise_on_fail=False)
         # Keep the files of a failed check for the student to open (not when grading).
         keep = (not result.passed and "not written yet" not in result.message
+                and "asks you to build it" not in result.message
                 and os.environ.get("SCARA_LAB_GRADING") != "1")
         if keep:
             result.message += f"\n(The files are kept in {files.folder} for you to look at.)"
