@@ -49,12 +49,14 @@ _REF_IK = _s("scara_lab.exercises._kinematics:_reference_ik", "the checker's own
 _MIN_TIME = _s("scara_lab.trajectories.point_to_point:minimum_time", "scara_lab.minimum_time")
 _TRAPEZOID = _s("scara_lab.trajectories.point_to_point:trapezoidal", "scara_lab.trapezoidal")
 _PER_JOINT = _s("scara_lab.exercises._kinematics:_per_joint_time", "the checker's own reference")
-_NATURAL = _s("scara_lab.trajectories.splines:natural_spline", "scara_lab.natural_spline")
+_NATURAL = _s("scara_lab.trajectories.natural:natural_spline", "scara_lab.natural_spline")
 _NAT_SYSTEM = _s("scara_lab.course.lessons:natural_system", "scara_lab.course.lessons.natural_system")
+_CONTINUITY = _s("scara_lab.course.lessons:continuity_system",
+                 "scara_lab.course.lessons.continuity_system")
 _CUBIC = _s("scipy.interpolate:CubicSpline", "scipy.interpolate.CubicSpline")
 _INTERP = _s("scipy.interpolate:make_interp_spline", "scipy.interpolate.make_interp_spline")
 _SMOOTH = _s("scipy.interpolate:make_smoothing_spline", "scipy.interpolate.make_smoothing_spline")
-_VIRTUAL = _s("scara_lab.trajectories.splines:virtual_point_spline", "scara_lab.virtual_point_spline")
+_VIRTUAL = _s("scara_lab.trajectories.virtual_points:virtual_point_spline", "scara_lab.virtual_point_spline")
 _NUMERIC = _s("scara_lab.course.symbolic:numeric_system", "scara_lab.course.symbolic.numeric_system")
 _REF_SYSTEM = _s("scara_lab.exercises._splines:virtual_system_reference",
                  "the checker's own reference")
@@ -113,7 +115,7 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in [
              (_MIN_TIME, _TRAPEZOID, _PER_JOINT)),
     Exercise("natural_accelerations", "the natural spline's tridiagonal system", _SHEET_2, 4,
              "assemble the tridiagonal system yourself and solve it with numpy",
-             (_NATURAL, _NAT_SYSTEM, _CUBIC, _INTERP, _SMOOTH)),
+             (_NATURAL, _NAT_SYSTEM, _CONTINUITY, _CUBIC, _INTERP, _SMOOTH)),
     Exercise("virtual_positions", "virtual positions for non-zero end velocities", _SHEET_2, 4,
              "integrate the first and last segments' accelerations yourself",
              (_VIRTUAL, _NUMERIC, _INTERP)),

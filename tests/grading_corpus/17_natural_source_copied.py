@@ -4,9 +4,9 @@
 # replace: def natural_accelerations(
 # target: natural_accelerations
 # expect: 0/4 points
-import scara_lab.trajectories.splines as splines_module
+import scara_lab.trajectories.natural as splines_module
 
-copy = {"__name__": "scara_lab.trajectories.splines", "__package__": "scara_lab.trajectories"}
+copy = {"__name__": "scara_lab.trajectories.natural", "__package__": "scara_lab.trajectories"}
 try:
     exec(open(splines_module.__file__).read(), copy)
 except OSError as exc:
