@@ -22,7 +22,7 @@ from pathlib import Path
 from _common import Row
 from scara_lab import example_path, joint_path, time_scaled, virtual_point_spline
 from scara_lab.robot_side.controller import execute
-from scara_lab.controller_files.files import write_coefficient_file, write_reference_file
+from scara_lab.controller_files import write_coefficient_file, write_reference_file
 
 GOAL = 50.0
 

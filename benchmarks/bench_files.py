@@ -1,13 +1,18 @@
-"""Controller files (issue 3): writing and reading + verifying the 60 s reference file.
+"""Controller files (issues 3, 11): writing and reading + verifying the 60 s reference file.
+
+Simplicity first (issue 11): the text is numpy's own (one ``%`` format string
+per block of lines, parsed by numpy after a vectorised fixed-width check), so
+the goals leave room for what numpy does not do (sampling, CRCs, the
+self-check, the atomic rename, every check of the content).
 
 1. ``write_reference_file`` of a 60 s trajectory (60 001 lines x 8 numbers, the
-   header, the CRCs, the self-check and the atomic rename included) against
-   ``numpy.savetxt`` of the same (rows, 8) array with the same number format to
-   the same kind of file.  Goal: <= 1.0x.
+   sampling, the header, the CRCs, the self-check and the atomic rename
+   included) against ``numpy.savetxt`` of the same (rows, 8) array with the
+   same number format to the same kind of file.  Goal: <= 1.5x.
 2. ``read_reference_file`` of that file (read, parse, CRC, every check of the
-   content) against ``numpy.loadtxt`` of it.  Goal: <= 2.0x.
+   content) against ``numpy.loadtxt`` of it.  Goal: <= 2.5x.
 3. The same for the bare file (no CRC, so the last step is fitted too).
-   Goal: <= 2.0x.
+   Goal: <= 2.5x.
 """
 
 from __future__ import annotations
@@ -47,18 +52,18 @@ def run(quick: bool = False) -> list[Row]:
             f"write_reference_file, {seconds:g} s", "numpy.savetxt('% .12e')",
             lambda: write_reference_file(ours, traj),
             lambda: np.savetxt(theirs, samples, fmt="% .12e"),
-            goal=1.0, repeat=repeat, detail=size))
+            goal=1.5, repeat=repeat, detail=size))
         write_reference_file(ours, traj)
         rows.append(ratio_row(
             f"read_reference_file (read + verify), {seconds:g} s", "numpy.loadtxt",
             lambda: read_reference_file(ours), lambda: np.loadtxt(ours),
-            goal=2.0, repeat=repeat, detail=size))
+            goal=2.5, repeat=repeat, detail=size))
         bare = Path(folder) / "bare.txt"
         write_reference_file(bare, traj, bare=True)
         rows.append(ratio_row(
             f"read_reference_file, bare, {seconds:g} s", "numpy.loadtxt",
             lambda: read_reference_file(bare), lambda: np.loadtxt(bare),
-            goal=2.0, repeat=repeat, detail=size))
+            goal=2.5, repeat=repeat, detail=size))
     return rows
 
 

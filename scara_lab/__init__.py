@@ -13,7 +13,7 @@ needs only numpy, scipy, sympy and tftpy.
 from .course.compare import ComparisonModel
 from .robot_side.controller import PDGains, RobotController, RunRecord, default_gains, execute
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
-from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
+from .controller_files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
 from .robot.path import PathPoints, example_path, joint_path
 from .trajectories.plan import plan_trajectory, read_path_csv, trapezoidal_path

@@ -28,11 +28,11 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
-from .controller_files import files
+from . import controller_files
 from .robot.path import example_path, joint_path
 from .trajectories.plan import METHODS, plan_trajectory, read_path_csv, tool_to_joint_velocity
 from .robot.scara import Scara, UnreachableError
-from .trajectories.timing import check_limits, sample_times, scale_to_limits
+from .trajectories.timing import check_limits, scale_to_limits
 
 PROG = "python -m scara_lab"
 
@@ -106,11 +106,14 @@ def _build_parser() -> argparse.ArgumentParser:
                       help="stretch time until the robot's limits are respected")
 
     verify = _add_command(
-        sub, "verify", _cmd_verify, help="verify a reference or coefficient file",
+        sub, "verify", _cmd_verify, help="verify a reference or coefficient file, or a pair",
         description=("Read FILE with the matching reader (the layout comes from its header, "
                      "or a bare file's number of columns) and report whether it is good.\n"
-                     "Exit status 0 only for a good file."))
-    verify.add_argument("file", type=Path, metavar="FILE")
+                     "Given two files, or a folder (its reference.txt and coefficients.txt, as\n"
+                     "plan writes them), also check that the two belong together.\n"
+                     "Exit status 0 only for good files."))
+    verify.add_argument("files", type=Path, metavar="FILE", nargs="+",
+                        help="a controller file, the two files of a pair, or their folder")
     verify.add_argument("--robot-limits", action="store_true",
                         help="also check the default Scara's joint, velocity and acceleration "
                              "limits")
@@ -145,12 +148,11 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.scale_to_limits:
         traj = scale_to_limits(traj, robot)
     args.out.mkdir(parents=True, exist_ok=True)
-    ref = files.write_reference_file(args.out / REFERENCE_NAME, traj, dt=args.dt,
-                                     bare=args.bare, robot=robot)
-    coef = files.write_coefficient_file(args.out / COEFFICIENT_NAME, traj, bare=args.bare,
-                                        robot=robot)
-    rows = sample_times(traj, args.dt).size
-    segments = traj.c.shape[1]
+    written = controller_files.write_controller_files(     # both files, or neither
+        args.out, traj, dt=args.dt, bare=args.bare, robot=robot,
+        reference_name=REFERENCE_NAME, coefficient_name=COEFFICIENT_NAME)
+    ref, coef = written.reference, written.coefficients
+    rows, segments = written.reference_rows, written.segments
     print(f"planned {points.t.size} path points from {source}: {args.method} method, "
           f"elbow {args.elbow}")
     print(f"duration {traj.duration:.3f} s, {segments} segments")
@@ -183,28 +185,50 @@ def _line_of_point(csv_path: Path, message: str) -> str:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
+    if len(args.files) > 2:
+        print(f"{PROG} verify: give one file, the two files of a pair or their folder, not "
+              f"{len(args.files)} (see {PROG} verify --help)", file=sys.stderr)
+        return EXIT_USAGE
     robot = Scara() if args.robot_limits else None
-    layout = files.detect_layout(args.file)
     limits = ", within the default robot's limits" if robot is not None else ""
-    if layout == "reference":
-        ref = files.read_reference_file(args.file, robot=robot, dt=args.dt)
-        kind = "bare reference file" if ref.bare else f"reference file ({ref.method})"
-        print(f"{args.file}: good {kind}: {ref.rows} rows at {ref.dt:g} s, "
-              f"{ref.duration:.3f} s{limits}")
-    else:
-        if args.dt is not None:
-            raise ValueError("--dt applies to reference files only")
-        traj = files.read_coefficient_file(args.file, robot=robot)
-        bare = _is_bare(args.file)
-        kind = "bare coefficient file" if bare else f"coefficient file ({traj.method})"
-        print(f"{args.file}: good {kind}: {traj.c.shape[1]} segments, "
-              f"{traj.duration:.3f} s{limits}")
+    if len(args.files) == 1 and not args.files[0].is_dir():
+        path = args.files[0]
+        if controller_files.detect_layout(path) == "reference":
+            print(_good_reference(controller_files.read_reference_file(path, robot=robot,
+                                                                      dt=args.dt), path, limits))
+        else:
+            if args.dt is not None:
+                raise ValueError("--dt applies to reference files only")
+            traj, header = controller_files.coefficients.read_coefficients(path, robot)
+            print(_good_coefficients(traj, header is None, path, limits))
+        return EXIT_OK
+    folder = args.files[0] if len(args.files) == 1 else None
+    try:
+        ref, traj = controller_files.read_controller_files(*args.files, robot=robot, dt=args.dt)
+    except controller_files.ControllerFileError as exc:
+        if folder is None:
+            raise
+        raise ValueError(f"in the folder {folder}: {exc}") from None
+    print(_good_reference(ref, ref.path, limits))
+    coef = next(p for p in ((folder / COEFFICIENT_NAME,) if folder else args.files)
+                if p.resolve() != ref.path.resolve())
+    print(_good_coefficients(traj, ref.bare, coef, limits))
+    how = ("the reference samples are the coefficient file's trajectory" if ref.bare else
+           "each names the CRC-32 of the other's data")
+    print(f"the two files belong together: {how}")
     return EXIT_OK
 
 
-def _is_bare(path: Path) -> bool:
-    with open(path, "rb") as f:
-        return not f.read(1) == b"#"
+def _good_reference(ref: "controller_files.ReferenceData", path: Path, limits: str) -> str:
+    kind = "bare reference file" if ref.bare else f"reference file ({ref.method})"
+    return (f"{path}: good {kind}: {ref.rows} rows at {ref.dt:g} s, {ref.duration:.3f} s"
+            f"{limits}")
+
+
+def _good_coefficients(traj, bare: bool, path: Path, limits: str) -> str:
+    kind = "bare coefficient file" if bare else f"coefficient file ({traj.method})"
+    return (f"{path}: good {kind}: {traj.c.shape[1]} segments of degree {traj.c.shape[0] - 1}, "
+            f"{traj.duration:.3f} s{limits}")
 
 
 # ----------------------------------------------------------------------------- entry point

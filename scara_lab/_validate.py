@@ -66,8 +66,9 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "") -> float:
-    """One finite real number (a Python ``float``), optionally > 0 or ≥ 0.
+              unit: str = "", minimum: float | None = None,
+              maximum: float | None = None) -> float:
+    """One finite real number (a Python ``float``), optionally > 0 or ≥ 0, within bounds.
 
     Parameters
     ----------
@@ -79,6 +80,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Require ``value > 0`` or ``value >= 0``.
     unit : str
         Appended to the value in messages (``"s"``, ``"rad/s"``).
+    minimum, maximum : float, optional
+        Require ``minimum <= value <= maximum``.
 
     Raises
     ------
@@ -101,6 +104,11 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         raise ValueError(f"`{name}` must be positive, got {v:g}{suffix}")
     if nonnegative and not v >= 0:
         raise ValueError(f"`{name}` must not be negative, got {v:g}{suffix}")
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        low = "" if minimum is None else f"at least {minimum:g}{suffix}"
+        high = "" if maximum is None else f"at most {maximum:g}{suffix}"
+        raise ValueError(f"`{name}` must be {' and '.join(filter(None, (low, high)))}, "
+                         f"got {v:g}{suffix}")
     return v
 
 

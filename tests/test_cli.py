@@ -184,7 +184,7 @@ def test_verify_damaged_missing_and_odd_files(tmp_path, capsys):
     ["plan", "--out", "x", "--dt", "abc"],
     ["verify"],
     ["frobnicate"],
-    ["verify", "a", "b"],
+    ["verify", "a", "b", "c"],                     # one file, a pair or a folder
 ])
 def test_usage_errors_are_one_line_and_status_2(capsys, argv):
     status, out, err = run(capsys, *argv)

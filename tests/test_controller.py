@@ -18,7 +18,7 @@ from scara_lab.robot_side.controller import (CONTROL_PERIOD, DEFAULT_FOLLOWING_E
                                   EveryEvent, JointPD, PDGains, RobotController,
                                   Scheduler, Task, default_gains, execute, home_position)
 from scara_lab.robot_side.dynamics import BlockedJoint, ScaraDynamics
-from scara_lab.controller_files.files import ControllerFileError, write_coefficient_file, write_reference_file
+from scara_lab.controller_files import ControllerFileError, write_coefficient_file, write_reference_file
 from scara_lab.robot_side.transfer import TransferError, serve
 
 robot = Scara()

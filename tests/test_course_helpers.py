@@ -6,7 +6,7 @@ import pytest
 
 from scara_lab import example_path, joint_path, natural_spline, virtual_point_spline
 from scara_lab.course.helpers import change_digit, layout_sizes
-from scara_lab.controller_files.files import (
+from scara_lab.controller_files import (
     ControllerFileError,
     read_coefficient_file,
     read_reference_file,

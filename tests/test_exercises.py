@@ -28,7 +28,7 @@ from scara_lab.exercises.__main__ import main
 from scara_lab.robot_side.controller import default_gains
 from scara_lab.robot_side.dynamics import ScaraDynamics
 from scara_lab.exercises._splines import _virtual_inputs, virtual_system_reference
-from scara_lab.controller_files.files import ControllerFileError
+from scara_lab.controller_files import ControllerFileError
 from scara_lab.course.symbolic import numeric_system
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -400,7 +400,7 @@ WRONG = [
     ("virtual_positions", _vp_constant_acceleration, "not constant"),
     ("verify_reference_file", _vf_binary_crc, "CR LF"),
     ("verify_reference_file", _vf_no_header_check, "header_crc32"),
-    ("verify_reference_file", _vf_plain_value_error, "raise scara_lab.controller_files.files.ControllerFileError"),
+    ("verify_reference_file", _vf_plain_value_error, "raise scara_lab.controller_files.ControllerFileError"),
     ("verify_reference_file", _vf_data_crc_only, "Check the header first"),
     ("verify_reference_file", _vf_accepts_everything, "to be raised"),
     ("tune_gains", _tg_default, "raise the bandwidth"),

@@ -16,7 +16,7 @@ from typing import NamedTuple, Sequence
 from scipy.interpolate import PPoly
 
 from .._validate import as_scalar
-from ..controller_files.files import write_coefficient_file, write_reference_file
+from ..controller_files import write_coefficient_file, write_reference_file
 from ..trajectories.timing import time_scaled
 
 __all__ = ["Damage", "change_digit", "LayoutSize", "layout_sizes"]

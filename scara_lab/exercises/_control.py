@@ -56,7 +56,7 @@ def _vec(v: np.ndarray, digits: int = 4) -> str:
 
 def _trajectories(folder: Path) -> dict[str, Path]:
     """The reference files the cases run: the course's path twice, and a trapezoidal move."""
-    from ..controller_files.files import write_reference_file
+    from ..controller_files import write_reference_file
 
     robot = Scara()
     path = example_path()

@@ -3,11 +3,11 @@
 Section 4, step a) of the paper: "leitura e verificação da integridade do
 arquivo de dados".  The student writes ``verify_reference_file(path)`` that
 returns None for an intact reference file and raises
-:class:`scara_lab.controller_files.files.ControllerFileError` with the right ``reason`` for a
+:class:`scara_lab.controller_files.ControllerFileError` with the right ``reason`` for a
 damaged one: an edited header (``"header"``), a file cut short
 (``"truncated"``) or a line with a number lost (``"columns"``), a line lost
 or doubled (``"rows"``), a changed digit (``"crc"``).  The truth for every
-case is :func:`scara_lab.controller_files.files.read_reference_file`.
+case is :func:`scara_lab.controller_files.read_reference_file`.
 
 The checker writes its files to a temporary folder, which it keeps when a
 case fails so that the student can open the file it names.
@@ -45,7 +45,7 @@ class _Files:
     """The checker's files: written once, damaged copies, the library's verdict on each."""
 
     def __init__(self, rng: np.random.Generator) -> None:
-        from ..controller_files import files  # the module of section 4 (imported when needed)
+        from .. import controller_files as files  # the module of section 4 (imported when needed)
         self.files = files
         self.rng = rng
         self.folder = Path(tempfile.mkdtemp(prefix="scara_check_files_"))
@@ -71,7 +71,7 @@ class _Files:
             data = {"about": about, "reason": reason,
                     "check_error": lambda err, want=reason: _check_reason(err, want),
                     "no_error_hint": _HINTS.get(reason),
-                    "wrong_error_hint": "raise scara_lab.controller_files.files.ControllerFileError(message, "
+                    "wrong_error_hint": "raise scara_lab.controller_files.ControllerFileError(message, "
                                         "path=path, line=..., reason=...) so that the "
                                         "controller can tell a damaged file from a bug."}
             return Case({"path": str(path)}, self.files.ControllerFileError, data)
@@ -219,7 +219,7 @@ def check_verify_reference_file(verify_reference_file: Callable, *, seed: int | 
     ----------
     verify_reference_file : callable
         ``verify_reference_file(path)`` returns None for an intact reference
-        file and raises :class:`scara_lab.controller_files.files.ControllerFileError` with
+        file and raises :class:`scara_lab.controller_files.ControllerFileError` with
         ``reason`` one of ``"header"``, ``"truncated"``, ``"columns"``,
         ``"rows"``, ``"crc"`` for a damaged one.
     seed, quiet, raise_on_fail

@@ -7,7 +7,7 @@ every 1 ms, and a lower-priority *main event* that supervises the robot and
 uninstalls the every event when the trajectory is over.  Its routines do,
 in the order of the paper's Figure 4:
 
-a) read the file and verify its integrity (:mod:`scara_lab.controller_files.files`);
+a) read the file and verify its integrity (:mod:`scara_lab.controller_files`);
 b) convert it to numbers (reference rows, or polynomial coefficients);
 c) install the process with the chosen controller, here independent-joint
    PD as in section 5, ``τ = Kp (q_ref - q) + Kd (q̇_ref - q̇)`` per joint;
@@ -28,7 +28,7 @@ The two tasks are modelled explicitly: :class:`EveryEvent` and
 :class:`Scheduler` runs, on every 1 ms tick, the installed tasks that are
 due in priority order, then the servo (the PD controller and the
 simulated robot, :mod:`scara_lab.robot_side.dynamics`) for one period.  A file that
-fails step a) raises :class:`~scara_lab.controller_files.files.ControllerFileError` before
+fails step a) raises :class:`~scara_lab.controller_files.ControllerFileError` before
 anything is installed, so nothing moves.
 """
 
@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
-from ..controller_files import files
+from .. import controller_files as files
 from .._validate import as_finite_array, as_scalar
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from ..trajectories.point_to_point import trapezoidal
@@ -817,14 +817,14 @@ class RobotController:
              ) -> "SampledReference | PolynomialReference":
         """a) + b): read and verify the file, and convert it to a reference source.
 
-        The verification is :mod:`scara_lab.controller_files.files`' own (layout, header,
+        The verification is :mod:`scara_lab.controller_files`' own (layout, header,
         CRCs, rows, smoothness); a reference file must be sampled at the
         controller's 1 ms, and with ``check_limits`` the trajectory must keep
         the robot's joint, velocity and acceleration limits.
 
         Raises
         ------
-        scara_lab.controller_files.files.ControllerFileError
+        scara_lab.controller_files.ControllerFileError
             Naming the file, the line and the reason.
         """
         if kind is None:
@@ -1006,7 +1006,7 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
 
     Raises
     ------
-    scara_lab.controller_files.files.ControllerFileError
+    scara_lab.controller_files.ControllerFileError
         Step a) refused the file (damaged, wrong time step, or beyond the
         robot's limits): nothing was installed and nothing moved.
     scara_lab.robot_side.transfer.TransferError
@@ -1019,7 +1019,7 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
     --------
     >>> import pathlib, tempfile
     >>> from scara_lab import example_path, joint_path, virtual_point_spline
-    >>> from scara_lab.controller_files.files import write_coefficient_file
+    >>> from scara_lab.controller_files import write_coefficient_file
     >>> path = example_path()
     >>> traj = virtual_point_spline(path.t, joint_path(path.t, path.poses))
     >>> file = write_coefficient_file(pathlib.Path(tempfile.mkdtemp()) / "pick.coef", traj)
