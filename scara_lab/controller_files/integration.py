@@ -66,8 +66,10 @@ def verify_motion(values: np.ndarray, exponents: np.ndarray, layout: Layout, h: 
         uniform = (n - 1) * h
         b = _last_step(values[-16:], exponents[-16:], layout, h, uniform, bare) if n >= 6 else h
         candidates = [(n - 2) * h + b] + ([uniform] if b != h else [])
-    qmax, vmax = np.abs(q).max(axis=0), np.abs(qd).max(axis=0)
-    uqd_max = layout.units_of(exponents[:, 4:].max(axis=0))
+    # (largest magnitudes, without a temporary array the size of the file)
+    largest = np.maximum(values.max(axis=0), -values.min(axis=0))
+    qmax, vmax = largest[:4], largest[4:]
+    uqd_max = layout.units_of(exponents.max(axis=0)[4:])
     first = None
     for duration in candidates:
         # Rounding of the samples: float64 arithmetic on values and times of this size.
@@ -96,10 +98,15 @@ def _first_failure(q, qd, exponents, layout, h, duration, strict, floor) -> Refu
         qw, qdw = np.ascontiguousarray(q[lo:hi]), np.ascontiguousarray(qd[lo:hi])
         resid, tol, integral = _motion(qw, qdw, units[:, :4], units[:, 4:], t, h, strict,
                                        np.minimum(i, k - 1 - i), floor)
-        bad = (np.abs(resid[a - lo:b - lo]) > tol[a - lo:b - lo]).any(axis=1)
+        bad = _any_joint(np.abs(resid[a - lo:b - lo]) > tol[a - lo:b - lo])
         if bad.any():
             return _motion_refusal(qw, resid, tol, integral, a - lo + int(np.argmax(bad)), lo)
     return None
+
+
+def _any_joint(mask: np.ndarray) -> np.ndarray:
+    """Per line, whether any of the four joints is flagged (as ``mask.any(axis=1)``, faster)."""
+    return (mask[:, 0] | mask[:, 1]) | (mask[:, 2] | mask[:, 3])
 
 
 def _quadrature_weights(nodes: np.ndarray, a, b, scale: float) -> np.ndarray:
@@ -155,7 +162,7 @@ def _motion(q, qd, uq, uqd, t, h, strict, offsets, floor):
     # Rounding of the printed digits, and float64 arithmetic.
     tol = _HALF_UNIT * (uq[1:] + uq[:-1]) + floor
     # The knot term only where the tight test fails (near knots, or damage).
-    need = np.flatnonzero((np.abs(resid) > tol).any(axis=1))
+    need = np.flatnonzero(_any_joint(np.abs(resid) > tol))
     if need.size == 0:
         return resid, tol, integral
     every = need.size > k // 8
@@ -268,9 +275,9 @@ def _last_step(values: np.ndarray, exponents: np.ndarray, layout: Layout, h: flo
         weight = weights(b)
         cost = float(np.sum(residual(b, weight) ** 2))
         for _ in range(60):
-            r = residual(b, weight)
             lo, hi = max(b - eps, eps), min(b + eps, h)
-            g = (residual(hi, weight) - residual(lo, weight)) / (hi - lo)
+            r, r_hi, r_lo = residual(np.array([b, hi, lo]), weight)
+            g = (r_hi - r_lo) / (hi - lo)
             gg = float(g @ g)
             if gg == 0.0:
                 break

@@ -162,14 +162,15 @@ class FileReader:
         longer than ``longest`` bytes is handed out cut there, with an LF, for
         the caller to diagnose.
         """
-        buf = bytearray(_BLOCK + longest + 1)
+        block = min(_BLOCK, max(self.size - self.consumed, 0) + len(self._pending) + 1)
+        buf = bytearray(block + longest + 1)
         view = memoryview(buf)
         size = len(self._pending)
         buf[:size] = self._pending
         self._pending = bytearray()
         total = size
         while True:
-            got = self._readinto(view[size:_BLOCK + longest])
+            got = self._readinto(view[size:block + longest])
             total += got
             if total > limit:
                 raise Refusal(f"more data than the file may hold ({limit} bytes)", "rows", None)

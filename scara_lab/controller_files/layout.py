@@ -152,10 +152,10 @@ class Layout:
         base, span = self._classes
         s, es = fields[..., 0], fields[..., p + 4]                      # the two signs
         shifted = rows - base
-        bad = np.greater_equal(shifted, span, out=shifted.view(np.bool_)).any(axis=1)
-        bad |= ~(((s == 32) | (s == 45)) & ((es == 43) | (es == 45))).all(axis=1)
-        if bad.any():
-            row = int(np.argmax(bad))
+        outside = np.greater_equal(shifted, span, out=shifted.view(np.bool_))
+        signs = ((s == 32) | (s == 45)) & ((es == 43) | (es == 45))
+        if outside.any() or not signs.all():           # (whole-block tests first: fast)
+            row = int(np.argmax(outside.any(axis=1) | ~signs.all(axis=1)))
             raise Refusal(*self.diagnose(_line_at(block, row * L)), row)
         values = np.frombuffer(block, f"S{w}").astype(float).reshape(-1, self.cols)
         exponents = ((fields[..., p + 5] - 48) * 10 + (fields[..., p + 6] - 48)).astype(np.int8)

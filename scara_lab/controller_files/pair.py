@@ -177,7 +177,7 @@ def _same_motion(ref: ReferenceData, ref_path: Path, traj: Trajectory, coef_path
             f"{expected} lines at {h:g} s: the two files do not belong together", path=ref_path,
             reason="pair", line=1 + min(ref.rows, expected))
     from_start = PPoly.construct_fast(traj.c, traj.x - traj.x[0])
-    vmax = np.abs(ref.velocities).max(axis=0)
+    vmax = np.maximum(ref.velocities.max(axis=0), -ref.velocities.min(axis=0))
     slack = 16.0 * _EPS * traj.c.shape[1] * duration * vmax
     for start in range(0, ref.rows, 1 << 16):
         stop = min(ref.rows, start + (1 << 16))

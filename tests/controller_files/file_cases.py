@@ -7,6 +7,7 @@ the checksums.
 
 from __future__ import annotations
 
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -74,17 +75,21 @@ def rewrite_header(raw: bytes, edits: dict[str, str]) -> bytes:
     head = [line for line in lines if line.startswith(b"#")]
     data = b"".join(lines[len(head):])
     out = []
+    present = {line[2:].split(b":", 1)[0].decode() for line in head}
     for line in head[:-1]:
         key = line[2:].split(b":", 1)[0].decode()
+        if key == "data_crc32":                   # keys the file lacks go in before the CRCs
+            out += [f"# {k}: {v}\n".encode("utf-8") for k, v in edits.items()
+                    if k not in present and v is not None]
         if key in edits:
             if edits[key] is None:
                 continue
-            line = f"# {key}: {edits[key]}\n".encode("ascii", errors="surrogateescape")
+            line = f"# {key}: {edits[key]}\n".encode("utf-8")
         if key == "data_crc32" and "data_crc32" not in edits:
-            line = f"# data_crc32: {crc32_by_hand(data):08x}\n".encode()
+            line = f"# data_crc32: {zlib.crc32(data):08x}\n".encode()
         out.append(line)
     body = b"".join(out)
-    return body + f"# header_crc32: {crc32_by_hand(body):08x}\n".encode() + data
+    return body + f"# header_crc32: {zlib.crc32(body):08x}\n".encode() + data
 
 
 def leftovers(folder: Path, keep: tuple[str, ...] = ()) -> list[str]:
@@ -124,3 +129,40 @@ def polynomial_trajectory(degree: int, n: int = 5, seed: int = 0, spacing=(0.2, 
         piece = PPoly(c[:, i - 1:i], x[i - 1:i + 1])
         c[degree, i], c[degree - 1, i] = piece(x[i]), piece(x[i], 1)
     return Trajectory.from_coefficients(c, x, f"degree-{degree}")
+
+
+_MEASURED = r'''
+import json, resource, sys, time, traceback
+import numpy as np
+import scara_lab
+from scara_lab import controller_files
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+start = time.perf_counter()
+result = None
+try:
+{code}
+except Exception as exc:
+    result = {{"error": type(exc).__name__, "message": str(exc)}}
+seconds = time.perf_counter() - start
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({{"extra_mb": (peak - base) / 1024, "peak_mb": peak / 1024,
+                  "seconds": seconds, "result": result}}))
+'''
+
+
+def run_measured(code: str, timeout: float = 300.0, env: dict | None = None) -> dict:
+    """Run ``code`` in a fresh Python: its peak memory above the imports (MB), time, ``result``.
+
+    ``code`` may set ``result`` to anything JSON can hold; an exception becomes
+    ``{"error": name, "message": text}``.
+    """
+    import json
+    import os
+    import subprocess
+    import sys
+    import textwrap
+    script = _MEASURED.format(code=textwrap.indent(textwrap.dedent(code), "    "))
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, **(env or {})})
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
