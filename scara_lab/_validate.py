@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 __all__ = [
     "as_finite_array",
@@ -17,6 +18,7 @@ __all__ = [
     "as_times",
     "as_path_values",
     "as_per_joint",
+    "as_trajectory",
     "first_bad_index",
 ]
 
@@ -150,3 +152,40 @@ def as_per_joint(name: str, value: Any, joints: tuple[int, ...]) -> np.ndarray:
             f"`{name}` must be a scalar or have one value per joint (shape {joints}), "
             f"got shape {v.shape}"
         ) from None
+
+
+def as_trajectory(name: str, value: Any, *, joints: int | None = None,
+                  max_degree: int | None = None) -> PPoly:
+    """A trajectory: a ``scipy.interpolate.PPoly`` with finite coefficients and increasing times.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : PPoly
+        What the user passed.
+    joints : int, optional
+        Require coefficients of shape ``(degree + 1, segments, joints)``.
+    max_degree : int, optional
+        Require ``degree = c.shape[0] - 1 <= max_degree``.
+
+    Raises
+    ------
+    ValueError
+        Not a ``PPoly``, the wrong number of joints, a degree too high,
+        coefficients or breakpoints that are not finite, or breakpoints that
+        are not strictly increasing.
+    """
+    if not isinstance(value, PPoly):
+        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly), got "
+                         f"{type(value).__name__}")
+    c = as_finite_array(f"{name}.c", value.c)
+    if (joints is not None and (c.ndim != 3 or c.shape[2] != joints)) or (
+            max_degree is not None and c.shape[0] > max_degree + 1):
+        of = f" of {joints} joints" if joints is not None else ""
+        deg = f" and degree at most {max_degree}" if max_degree is not None else ""
+        raise ValueError(f"`{name}` must be a polynomial trajectory{of}{deg} (coefficients of "
+                         f"shape (degree + 1, segments{', ' + str(joints) if joints else ''})), "
+                         f"got shape {c.shape}")
+    as_times(f"{name}.x", value.x)
+    return value

@@ -19,9 +19,8 @@ from typing import Any
 
 import numpy as np
 from numpy.polynomial import polynomial as P
-from scipy.interpolate import PPoly
 
-from .._validate import as_finite_array
+from .._validate import as_trajectory
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
 from .errors import Refusal
 from .header import MAX_TIME
@@ -120,22 +119,11 @@ def writable_trajectory(traj: Any) -> tuple[np.ndarray, np.ndarray]:
         of no duration, times beyond ±MAX_TIME, or segments that do not join
         in position and velocity.
     """
-    if not isinstance(traj, PPoly):
-        raise ValueError(f"`traj` must be a trajectory (a scipy PPoly), got "
-                         f"{type(traj).__name__}")
-    c = as_finite_array("traj.c", traj.c)
-    if c.ndim != 3 or c.shape[2] != 4 or c.shape[0] > MAX_DEGREE + 1:
-        raise ValueError(f"`traj` must be a polynomial trajectory of 4 joints and degree at "
-                         f"most {MAX_DEGREE} (coefficients of shape (degree + 1, segments, 4)), "
-                         f"got shape {c.shape}")
+    as_trajectory("traj", traj, joints=4, max_degree=MAX_DEGREE)
+    c, x = np.asarray(traj.c, dtype=float), np.asarray(traj.x, dtype=float)
     if c.shape[0] < MIN_DEGREE + 1:              # lower degrees are written as cubics
         c = np.concatenate([np.zeros((MIN_DEGREE + 1 - c.shape[0],) + c.shape[1:]), c])
-    x = as_finite_array("traj.x", traj.x)
     d = np.diff(x)
-    if np.any(d <= 0):
-        s = int(np.flatnonzero(d <= 0)[0])
-        raise ValueError(f"`traj` segment {s} lasts {d[s]!r} s: every segment must last a "
-                         f"positive time")
     span = abs(float(x[0])) + float(x[-1] - x[0])
     if span > MAX_TIME:
         raise ValueError(f"`traj` runs from t = {x[0]:g} s to {x[-1]:g} s: controller files take "

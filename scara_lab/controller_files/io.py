@@ -67,14 +67,14 @@ class FileReader:
             raise self._unreadable("is a folder, not a file") from None
         except OSError as exc:
             raise self._unreadable(f"cannot be read: {exc.strerror or exc}") from None
-        mode = os.fstat(self._fd).st_mode
-        if not stat.S_ISREG(mode):
+        st = os.fstat(self._fd)
+        if not stat.S_ISREG(st.st_mode):
             self.close()
-            what = ("is a folder, not a file" if stat.S_ISDIR(mode) else
+            what = ("is a folder, not a file" if stat.S_ISDIR(st.st_mode) else
                     "is not a regular file (a FIFO, a device or a socket): a controller file "
                     "is read only from a regular file")
             raise self._unreadable(what)
-        self.size = os.fstat(self._fd).st_size
+        self.size = st.st_size
         self.consumed = 0                   # bytes read so far
         self._pending = bytearray()         # read but not yet handed out
 
@@ -134,11 +134,8 @@ class FileReader:
             if buf[pos] != 0x23:                                    # "#"
                 break
             end = buf.find(b"\n", pos)
-            while end < 0:
-                if self.consumed > limit:
-                    raise Refusal(f"the header is longer than {limit // 2**20} MiB (it is a "
-                                  f"few lines of at most 16 keys)", "header", row)
-                more = self.read(max(_HEADER_BLOCK, len(buf)))
+            while end < 0 and self.consumed <= limit:
+                more = self.read(max(_HEADER_BLOCK, len(buf)))    # (doubling: linear in all)
                 if not more:
                     raise Refusal("the header's last line is incomplete: the file was cut "
                                   "short", "truncated", row)
@@ -146,7 +143,7 @@ class FileReader:
                 pos = 0
                 buf += more
                 end = buf.find(b"\n")
-            if self.consumed - len(buf) + end > limit:
+            if end < 0 or self.consumed - len(buf) + end >= limit:
                 raise Refusal(f"the header is longer than {limit // 2**20} MiB", "header", row)
             yield _lf(bytes(buf[pos:end + 1]), row)
             pos, row = end + 1, row + 1

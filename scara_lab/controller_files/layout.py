@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
@@ -215,12 +214,7 @@ REFERENCE = Layout(
     REFERENCE_DIGITS, MAX_REFERENCE_ROWS)
 
 
-@lru_cache(maxsize=None)
-def coefficient_layout(degree: int) -> Layout:
-    """The coefficient file for polynomials of ``degree`` (3 to 5): 4·(degree + 1) + 1 columns."""
-    if degree not in range(MIN_DEGREE, MAX_DEGREE + 1):
-        raise ValueError(f"a coefficient file holds degrees {MIN_DEGREE} to {MAX_DEGREE}, "
-                         f"got {degree!r}")
+def _coefficient_layout(degree: int) -> Layout:
     powers = range(degree, -1, -1)
     return Layout(
         "coefficient", COEFFICIENT_FORMAT,
@@ -229,8 +223,15 @@ def coefficient_layout(degree: int) -> Layout:
         COEFFICIENT_DIGITS, MAX_COEFFICIENT_ROWS, degree)
 
 
-_BY_COLUMNS = {REFERENCE.cols: REFERENCE} | {
-    coefficient_layout(d).cols: coefficient_layout(d) for d in range(MIN_DEGREE, MAX_DEGREE + 1)}
+_COEFFICIENTS = {d: _coefficient_layout(d) for d in range(MIN_DEGREE, MAX_DEGREE + 1)}
+
+
+def coefficient_layout(degree: int) -> Layout:
+    """The coefficient file for polynomials of ``degree`` (3 to 5): 4·(degree + 1) + 1 columns."""
+    return _COEFFICIENTS[degree]
+
+
+_BY_COLUMNS = {REFERENCE.cols: REFERENCE} | {layout.cols: layout for layout in _COEFFICIENTS.values()}
 _OTHER = {n: layout.title for n, layout in _BY_COLUMNS.items()}
 
 

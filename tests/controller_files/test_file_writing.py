@@ -268,3 +268,21 @@ def test_a_one_hour_reference_file_is_written_in_chunks(tmp_path):
     print(f"\n3600 s: {size_mb:.0f} MiB file; writing +{written['extra_mb']:.0f} MiB in "
           f"{written['seconds']:.1f} s, reading +{read['extra_mb']:.0f} MiB in "
           f"{read['seconds']:.1f} s")
+
+
+def test_the_trajectory_check_names_what_is_wrong():
+    """scara_lab._validate.as_trajectory: the one check of a trajectory argument."""
+    from scipy.interpolate import PPoly as _PPoly
+
+    from scara_lab._validate import as_trajectory
+    good = TRAJECTORIES["natural"]
+    assert as_trajectory("traj", good, joints=4, max_degree=5) is good
+    cases = [([1, 2], "`traj` must be a trajectory \\(a scipy PPoly\\), got list"),
+             (natural_spline([0, 1], [0.0, 1.0]), "of 4 joints .* got shape \\(4, 1\\)"),
+             (_PPoly(np.zeros((7, 1, 4)), [0.0, 1.0]), "degree at most 5"),
+             (_PPoly(np.full((4, 1, 4), np.nan), [0.0, 1.0]), "`traj.c` must hold finite"),
+             (_PPoly.construct_fast(np.zeros((4, 2, 4)), np.array([0.0, 1.0, 1.0])),
+              "`traj.x` must be strictly increasing, but `traj.x\\[2\\]`")]
+    for value, match in cases:
+        with pytest.raises(ValueError, match=match):
+            as_trajectory("traj", value, joints=4, max_degree=5)
