@@ -43,14 +43,14 @@ SOURCES = {
                                ROBOT.acceleration_limits),
     "quintic": polynomial_trajectory(5, n=4, seed=5, spacing=(0.15, 0.25), scale=0.2),
 }
-_FOLDER = Path(tempfile.mkdtemp(prefix="scara_fuzz_"))
 FILES: dict[tuple[str, str, bool], bytes] = {}
-for _name, _traj in SOURCES.items():
-    for _bare in (False, True):
-        FILES[_name, "reference", _bare] = write_reference_file(
-            _FOLDER / f"{_name}-{_bare}.ref", _traj, bare=_bare).read_bytes()
-        FILES[_name, "coefficient", _bare] = write_coefficient_file(
-            _FOLDER / f"{_name}-{_bare}.coef", _traj, bare=_bare).read_bytes()
+with tempfile.TemporaryDirectory(prefix="scara_fuzz_") as _folder:
+    for _name, _traj in SOURCES.items():
+        for _bare in (False, True):
+            FILES[_name, "reference", _bare] = write_reference_file(
+                Path(_folder) / f"{_name}-{_bare}.ref", _traj, bare=_bare).read_bytes()
+            FILES[_name, "coefficient", _bare] = write_coefficient_file(
+                Path(_folder) / f"{_name}-{_bare}.coef", _traj, bare=_bare).read_bytes()
 
 _REF_LINE = re.compile(rb"(?:[ -][0-9]\.[0-9]{12}e[+-][0-9]{2} ){7}[ -][0-9]\.[0-9]{12}e[+-][0-9]{2}\n")
 _COEF_FIELD = rb"[ -][0-9]\.[0-9]{16}e[+-][0-9]{2}"
