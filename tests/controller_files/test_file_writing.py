@@ -252,22 +252,31 @@ def test_a_one_hour_reference_file_is_written_in_chunks(tmp_path):
     csv = tmp_path / "two.csv"
     csv.write_text("t,x,y,z,phi\n0,0.45,-0.2,0.02,0\n3600,0.35,0.12,0.16,0.7\n")
     out = tmp_path / "out"
+    try:
+        written, read, size_mb = _plan_and_read_one_hour(csv, out)
+    finally:                                             # (pytest keeps its last temporary folders)
+        for name in ("reference.txt", "coefficients.txt"):
+            (out / name).unlink(missing_ok=True)
+    assert written["result"] == 0 and size_mb > 540
+    # Held: the parsed samples (72 bytes a line, 45 % of the file); the text goes out in blocks.
+    assert written["extra_mb"] < 0.5 * size_mb + 60, written
+    assert read["result"] == 3_600_001 and read["extra_mb"] < 0.5 * size_mb + 60, read
+    print(f"\n3600 s: {size_mb:.0f} MiB file; writing +{written['extra_mb']:.0f} MiB in "
+          f"{written['seconds']:.1f} s, reading +{read['extra_mb']:.0f} MiB in "
+          f"{read['seconds']:.1f} s")
+
+
+def _plan_and_read_one_hour(csv: Path, out: Path) -> tuple[dict, dict, float]:
     written = run_measured(f"""
         from scara_lab.__main__ import main
         result = main(["plan", {str(csv)!r}, "--out", {str(out)!r}])
         """)
     size_mb = (out / "reference.txt").stat().st_size / 2**20
-    assert written["result"] == 0 and size_mb > 540
-    # Held: the parsed samples (72 bytes a line, 45 % of the file); the text goes out in blocks.
-    assert written["extra_mb"] < 0.5 * size_mb + 60, written
     read = run_measured(f"""
         ref = controller_files.read_reference_file({str(out / 'reference.txt')!r})
         result = ref.rows
         """)
-    assert read["result"] == 3_600_001 and read["extra_mb"] < 0.5 * size_mb + 60, read
-    print(f"\n3600 s: {size_mb:.0f} MiB file; writing +{written['extra_mb']:.0f} MiB in "
-          f"{written['seconds']:.1f} s, reading +{read['extra_mb']:.0f} MiB in "
-          f"{read['seconds']:.1f} s")
+    return written, read, size_mb
 
 
 def test_the_trajectory_check_names_what_is_wrong():
