@@ -16,7 +16,7 @@ from .course.compare import ComparisonModel
 from .robot_side.controller import (PDGains, RobotController, RunRecord, RunRefusedError,
                                     default_gains, execute)
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
-from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
+from .controller_files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
 from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError

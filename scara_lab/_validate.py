@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 __all__ = [
     "as_finite_array",
@@ -29,6 +30,7 @@ __all__ = [
     "as_text",
     "as_path",
     "as_folder",
+    "as_trajectory",
     "first_bad_index",
 ]
 
@@ -82,8 +84,8 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "", what: str | None = None, low: float | None = None,
-              high: float | None = None) -> float:
+              unit: str = "", what: str | None = None, minimum: float | None = None,
+              maximum: float | None = None) -> float:
     """One finite real number (a Python ``float``), optionally > 0, ≥ 0 or within bounds.
 
     Parameters
@@ -98,7 +100,7 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Appended to the value in messages (``"s"``, ``"rad/s"``).
     what : str, optional
         What a value in range is, for the range messages ("a positive time in s").
-    low, high : float, optional
+    minimum, maximum : float, optional
         Inclusive bounds; the message names the valid range.
 
     Raises
@@ -123,8 +125,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
     if nonnegative and not v >= 0:
         raise ValueError(f"`{name}` must {'be ' + what if what else 'not be negative'}, "
                          f"got {v:g}{suffix}")
-    if (low is not None and v < low) or (high is not None and v > high):
-        raise ValueError(f"`{name}` must be {what or _range(low, high, suffix)}, "
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        raise ValueError(f"`{name}` must be {what or _range(minimum, maximum, suffix)}, "
                          f"got {v:g}{suffix}")
     return v
 
@@ -345,3 +347,48 @@ def as_folder(name: str, value: Any, purpose: str = "") -> Path:
         extra = f" {purpose}" if purpose else ""
         raise ValueError(f"`{name}` must be an existing folder{extra}, got {str(value)!r}")
     return path
+
+
+def as_trajectory(name: str, value: Any, *, joints: int | None = None,
+                  max_degree: int | None = None, strictly_increasing: bool = True) -> PPoly:
+    """A trajectory: a ``scipy.interpolate.PPoly`` with finite coefficients and increasing times.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : PPoly
+        What the user passed.
+    joints : int, optional
+        Require coefficients of shape ``(degree + 1, segments, joints)``.
+    max_degree : int, optional
+        Require ``degree = c.shape[0] - 1 <= max_degree``.
+
+    Raises
+    ------
+    ValueError
+        Not a ``PPoly``, the wrong number of joints, a degree too high,
+        coefficients or breakpoints that are not finite, or breakpoints that
+        are not strictly increasing.
+    """
+    if not isinstance(value, PPoly):
+        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly), got "
+                         f"{type(value).__name__}")
+    c = as_finite_array(f"{name}.c", value.c)
+    if (joints is not None and (c.ndim != 3 or c.shape[2] != joints)) or (
+            max_degree is not None and c.shape[0] > max_degree + 1):
+        of = f" of {joints} joints" if joints is not None else ""
+        deg = f" and degree at most {max_degree}" if max_degree is not None else ""
+        raise ValueError(f"`{name}` must be a polynomial trajectory{of}{deg} (coefficients of "
+                         f"shape (degree + 1, segments{', ' + str(joints) if joints else ''})), "
+                         f"got shape {c.shape}")
+    if strictly_increasing:
+        as_times(f"{name}.x", value.x)
+    else:
+        x = as_finite_array(f"{name}.x", value.x, ndim=1)
+        bad = np.diff(x) < 0
+        if bad.any():
+            i = first_bad_index(bad)
+            raise ValueError(f"`{name}.x` must not decrease, but `{name}.x[{i + 1}]` = "
+                             f"{x[i + 1]:g} comes before `{name}.x[{i}]` = {x[i]:g}")
+    return value

@@ -11,7 +11,7 @@ import pytest
 from scipy.interpolate import PPoly
 
 from scara_lab import Scara, example_path, joint_path, time_scaled, virtual_point_spline
-from scara_lab.controller_files.files import write_coefficient_file, write_reference_file
+from scara_lab.controller_files import write_coefficient_file, write_reference_file
 from scara_lab.robot_side.controller import (CONTROL_PERIOD, MAX_DURATION, TRACKING_BOUND,
                                              PDGains, RobotController, RunRefusedError,
                                              default_gains, execute, home_position)

@@ -135,7 +135,7 @@ def test_provenance_survives_derivatives():
     # What scipy builds by itself is honest about not being the method's result.
     other = scara_lab.Trajectory.from_bernstein_basis(
         __import__("scipy").interpolate.BPoly.from_power_basis(traj))
-    assert other.method == "piecewise-polynomial" and other.parameters == {}
+    assert other.method == "piecewise-cubic" and other.parameters == {}
     assert "virtual, derivative 1" in repr(d)
 
 

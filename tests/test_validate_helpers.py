@@ -26,13 +26,13 @@ def test_as_vector_returns_floats_and_names_a_bad_entry_by_index_and_label():
 
 
 def test_as_scalar_bounds_name_the_range_and_unit():
-    assert as_scalar("f", 0.01, low=0.01, high=1) == 0.01
+    assert as_scalar("f", 0.01, minimum=0.01, maximum=1) == 0.01
     with pytest.raises(ValueError, match=r"`f` must be in \[0.01, 1\], got 1e-06"):
-        as_scalar("f", 1e-6, low=0.01, high=1)
+        as_scalar("f", 1e-6, minimum=0.01, maximum=1)
     with pytest.raises(ValueError, match="`t` must be at most 3600 s, got 4000 s"):
-        as_scalar("t", 4000, unit="s", high=3600)
+        as_scalar("t", 4000, unit="s", maximum=3600)
     with pytest.raises(ValueError, match="`t` must be at least 2, got 1"):
-        as_scalar("t", 1, low=2)
+        as_scalar("t", 1, minimum=2)
 
 
 def test_as_text():

@@ -16,7 +16,7 @@ from typing import NamedTuple, Sequence
 from scipy.interpolate import PPoly
 
 from .._validate import as_int, as_scalar
-from ..controller_files.files import write_coefficient_file, write_reference_file
+from ..controller_files import write_coefficient_file, write_reference_file
 from ..trajectories.timing import time_scaled
 from ..trajectories.trajectory import check_trajectory
 

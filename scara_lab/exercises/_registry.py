@@ -60,10 +60,18 @@ _VIRTUAL = _s("scara_lab.trajectories.virtual_points:virtual_point_spline", "sca
 _NUMERIC = _s("scara_lab.course.symbolic:numeric_system", "scara_lab.course.symbolic.numeric_system")
 _REF_SYSTEM = _s("scara_lab.exercises._splines:virtual_system_reference",
                  "the checker's own reference")
-_READ_REF = _s("scara_lab.controller_files.files:read_reference_file", "scara_lab.read_reference_file")
-_OPEN = _s("scara_lab.controller_files.files:_open", "the library's file reader (files._open)",
-           "_open", attribute_only=True)
-_CRC = _s("scara_lab.controller_files.files:_crc_problem", "the library's CRC check (files._crc_problem)")
+_READ_REF = _s("scara_lab.controller_files.reference:read_reference_file",
+               "scara_lab.read_reference_file")
+_READ_REF_INNER = _s("scara_lab.controller_files.reference:read_reference",
+                     "the library's reader (controller_files.reference.read_reference)",
+                     "read_reference", attribute_only=True)
+_READ_PAIR = _s("scara_lab.controller_files.pair:read_controller_files",
+                "scara_lab.controller_files.read_controller_files")
+_OPEN = _s("scara_lab.controller_files.reading:open_file",
+           "the library's file reader (controller_files.reading.open_file)",
+           "open_file", attribute_only=True)
+_CRC = _s("scara_lab.controller_files.reading:crc_problem",
+          "the library's CRC check (controller_files.reading.crc_problem)")
 
 
 @dataclass(frozen=True)
@@ -124,7 +132,7 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in [
              (_VIRTUAL, _NUMERIC, _REF_SYSTEM)),
     Exercise("verify_reference_file", "verifying a damaged controller file", _SHEET_3, 5,
              "check the header, the lines, the row count and the CRCs yourself",
-             (_READ_REF, _OPEN, _CRC)),
+             (_READ_REF, _READ_REF_INNER, _READ_PAIR, _OPEN, _CRC)),
     # No library function tunes gains: the student runs the simulated robot, as intended.
     Exercise("tune_gains", "PD gains that keep the following error within a bound", _SHEET_4, 5,
              "choose the gains by running the simulated robot", ()),

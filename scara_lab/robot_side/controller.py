@@ -7,7 +7,7 @@ every 1 ms, and a lower-priority *main event* that supervises the robot and
 uninstalls the every event when the trajectory is over.  Its routines do,
 in the order of the paper's Figure 4:
 
-a) read the file and verify its integrity (:mod:`scara_lab.controller_files.files`);
+a) read the file and verify its integrity (:mod:`scara_lab.controller_files`);
 b) convert it to numbers (reference rows, or polynomial coefficients);
 c) install the process with the chosen controller, here independent-joint
    PD as in section 5, ``τ = Kp (q_ref - q) + Kd (q̇_ref - q̇)`` per joint;
@@ -29,7 +29,7 @@ The two tasks are modelled explicitly: :class:`EveryEvent` and
 :class:`Scheduler` runs, on every 1 ms tick, the installed tasks that are
 due in priority order, then the servo (the PD controller and the
 simulated robot, :mod:`scara_lab.robot_side.dynamics`) for one period.  A file that
-fails step a) raises :class:`~scara_lab.controller_files.files.ControllerFileError` before
+fails step a) raises :class:`~scara_lab.controller_files.ControllerFileError` before
 anything is installed, so nothing moves.
 """
 
@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.interpolate import PPoly
 
-from ..controller_files import files
+from .. import controller_files as files
 from .._validate import as_choice, as_folder, as_instance, as_int, as_scalar, as_vector
 from .dynamics import BlockedJoint, ScaraDynamics, ScaraSimulator
 from ..trajectories.point_to_point import trapezoidal
@@ -894,14 +894,14 @@ class RobotController:
              ) -> "SampledReference | PolynomialReference":
         """a) + b): read and verify the file, and convert it to a reference source.
 
-        The verification is :mod:`scara_lab.controller_files.files`' own (layout, header,
+        The verification is :mod:`scara_lab.controller_files`' own (layout, header,
         CRCs, rows, smoothness); a reference file must be sampled at the
         controller's 1 ms, and with ``check_limits`` the trajectory must keep
         the robot's joint, velocity and acceleration limits.
 
         Raises
         ------
-        scara_lab.controller_files.files.ControllerFileError
+        scara_lab.controller_files.ControllerFileError
             Naming the file, the line and the reason.
         """
         if kind is None:
@@ -949,18 +949,19 @@ class RobotController:
         if kind is not None:
             as_choice("kind", kind, ("reference", "coefficient"))
         lo, hi = APPROACH_FRACTION_RANGE
-        approach_fraction = as_scalar("approach_fraction", approach_fraction, low=lo, high=hi)
+        approach_fraction = as_scalar("approach_fraction", approach_fraction, minimum=lo,
+                                      maximum=hi)
         velocity_tolerance = as_scalar("velocity_tolerance", velocity_tolerance, nonnegative=True,
-                                       high=MAX_VELOCITY_TOLERANCE)
+                                       maximum=MAX_VELOCITY_TOLERANCE)
         settle_time = as_scalar("settle_time", settle_time, nonnegative=True, unit="s",
-                                high=MAX_SETTLE_TIME)
+                                maximum=MAX_SETTLE_TIME)
         lo, hi = SUPERVISOR_PERIOD_RANGE
         supervisor_period = as_int(
             "supervisor_period", supervisor_period, minimum=lo, maximum=hi,
             what=f"a positive whole number of 1 ms ticks, at most {hi} (a fault must be "
                  f"noticed within {hi * CONTROL_PERIOD:g} s)")
         max_duration = as_scalar("max_duration", max_duration, positive=True, unit="s",
-                                 high=MAX_DURATION_LIMIT)
+                                 maximum=MAX_DURATION_LIMIT)
         max_err = as_vector("max_following_error", DEFAULT_FOLLOWING_ERROR
                             if max_following_error is None else max_following_error,
                             JOINT_NAMES, item="bound", positive=True)
@@ -1134,7 +1135,7 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
 
     Raises
     ------
-    scara_lab.controller_files.files.ControllerFileError
+    scara_lab.controller_files.ControllerFileError
         Step a) refused the file (damaged, wrong time step, or beyond the
         robot's limits): nothing was installed and nothing moved.
     scara_lab.robot_side.transfer.TransferError
@@ -1151,7 +1152,7 @@ def execute(source: Source, robot: Scara | None = None, gains: PDGains | tuple |
     --------
     >>> import pathlib, tempfile
     >>> from scara_lab import example_path, joint_path, virtual_point_spline
-    >>> from scara_lab.controller_files.files import write_coefficient_file
+    >>> from scara_lab.controller_files import write_coefficient_file
     >>> path = example_path()
     >>> traj = virtual_point_spline(path.t, joint_path(path.t, path.poses))
     >>> file = write_coefficient_file(pathlib.Path(tempfile.mkdtemp()) / "pick.coef", traj)

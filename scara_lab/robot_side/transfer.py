@@ -179,7 +179,7 @@ def _check_common(host: object, port: object, lowest_port: int, timeout: object,
     any_port = " (0: any free port)" if lowest_port == 0 else ""
     port = as_int("port", port, minimum=lowest_port, maximum=65535,
                   what=f"an integer in {lowest_port}..65535{any_port}")
-    timeout = as_scalar("timeout", timeout, positive=True, unit="s", high=MAX_TIMEOUT)
+    timeout = as_scalar("timeout", timeout, positive=True, unit="s", maximum=MAX_TIMEOUT)
     retries = as_int("retries", retries, minimum=1, maximum=MAX_RETRIES,
                      what=f"a positive integer (at most {MAX_RETRIES})")
     return host, port, timeout, retries

@@ -20,16 +20,29 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PPoly
 
+from .._validate import as_trajectory
+
 __all__ = ["Trajectory", "MAX_DEGREE", "check_trajectory", "local_derivative",
-           "evaluate_local"]
+           "evaluate_local", "unnamed_method"]
 
 #: The highest polynomial degree the course handles end to end (a quintic:
 #: six coefficients per joint and segment).
 MAX_DEGREE = 5
 
-#: ``method`` of a trajectory that no registered method made (e.g. a bare
-#: coefficient file read back).
+#: ``method`` of a trajectory that no registered method made, whatever its degree.
 UNKNOWN_METHOD = "piecewise-polynomial"
+
+_DEGREE_NAMES = ("constant", "linear", "quadratic", "cubic", "quartic", "quintic")
+
+
+def unnamed_method(degree: int) -> str:
+    """What a trajectory that no method made calls itself: ``"piecewise-cubic"`` for degree 3.
+
+    (The name a bare coefficient file reads back with, and a file header gets
+    for a trajectory without a method.)
+    """
+    return f"piecewise-{_DEGREE_NAMES[degree]}" if 0 <= degree < len(_DEGREE_NAMES) \
+        else UNKNOWN_METHOD
 
 
 class Trajectory(PPoly):
@@ -41,8 +54,9 @@ class Trajectory(PPoly):
         Coefficients, highest power first, in each segment's local time.
     x : array_like, shape (segments + 1,)
         Breakpoints, increasing.
-    method : str
-        The registry name of the method that made it (:mod:`scara_lab.methods`).
+    method : str, optional
+        The registry name of the method that made it (:mod:`scara_lab.methods`);
+        default :func:`unnamed_method` of its degree (``"piecewise-cubic"``).
     parameters : dict, optional
         The method's parameters (end conditions, virtual times, limits…),
         plain numbers and lists, as they go into a file header.
@@ -57,7 +71,7 @@ class Trajectory(PPoly):
     the breakpoints.  scipy's own operations build results with
     ``construct_fast``; :meth:`derivative` and :meth:`antiderivative` carry the
     provenance through, anything else made that way is marked
-    ``"piecewise-polynomial"`` (it no longer is what the method made).
+    ``"piecewise-cubic"`` (or its degree; it no longer is what the method made).
 
     Examples
     --------
@@ -67,11 +81,12 @@ class Trajectory(PPoly):
     ('natural', 3, 'natural', 1)
     """
 
-    def __init__(self, c: Any, x: Any, method: str = UNKNOWN_METHOD,
+    def __init__(self, c: Any, x: Any, method: str | None = None,
                  parameters: dict[str, Any] | None = None, *, derivative_order: int = 0,
                  extrapolate: bool = True) -> None:
         super().__init__(c, x, extrapolate=extrapolate)
-        self._set_provenance(method, parameters, derivative_order)
+        self._set_provenance(unnamed_method(self.c.shape[0] - 1) if method is None else method,
+                             parameters, derivative_order)
 
     def _set_provenance(self, method: str, parameters: dict[str, Any] | None,
                         derivative_order: int) -> None:
@@ -80,7 +95,7 @@ class Trajectory(PPoly):
         self.derivative_order = int(derivative_order)
 
     @classmethod
-    def from_coefficients(cls, c: Any, x: Any, method: str = UNKNOWN_METHOD,
+    def from_coefficients(cls, c: Any, x: Any, method: str | None = None,
                           parameters: dict[str, Any] | None = None) -> "Trajectory":
         """``Trajectory(c, x, method, parameters)``: kept for the course's older code."""
         return cls(c, x, method, parameters)
@@ -90,7 +105,7 @@ class Trajectory(PPoly):
         # scipy builds derivatives, antiderivatives and conversions through
         # here, without __init__: give them an honest "unknown" provenance.
         self = super().construct_fast(c, x, extrapolate, axis)
-        self._set_provenance(UNKNOWN_METHOD, None, 0)
+        self._set_provenance(unnamed_method(self.c.shape[0] - 1), None, 0)
         return self
 
     def derivative(self, nu: int = 1) -> "Trajectory":
@@ -152,36 +167,20 @@ def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None
                      max_degree: int = MAX_DEGREE) -> PPoly:
     """``traj`` itself, after checking that the course can use it.
 
-    Parameters
-    ----------
-    traj : PPoly
-        A trajectory (any :class:`~scipy.interpolate.PPoly`).
-    name : str
-        The argument's name in messages.
-    joints : int, optional
-        The number of joints required (4 for the SCARA).
-    max_degree : int
-        The highest degree accepted.
+    :func:`scara_lab._validate.as_trajectory` with the course's highest degree
+    (:data:`MAX_DEGREE`) as the default bound; breakpoints may repeat (a
+    segment of no duration, e.g. scipy's splines with repeated knots, or a
+    null move) but not decrease.
 
     Raises
     ------
     ValueError
         Not a PPoly, of too high a degree, with the wrong number of joints,
-        or holding coefficients or breakpoints that are not finite.
+        holding coefficients or breakpoints that are not finite, or with
+        breakpoints that decrease.
     """
-    if not isinstance(traj, PPoly):
-        raise ValueError(f"`{name}` must be a trajectory (a scipy PPoly), got "
-                         f"{type(traj).__name__}")
-    c = traj.c
-    if c.shape[0] - 1 > max_degree:
-        raise ValueError(f"`{name}` has segments of degree {c.shape[0] - 1}; the course handles "
-                         f"degrees up to {max_degree} (coefficients of shape {c.shape})")
-    if joints is not None and (c.ndim != 3 or c.shape[2] != joints):
-        raise ValueError(f"`{name}` must have {joints} joints: coefficients of shape "
-                         f"(degree + 1, segments, {joints}), got {c.shape}")
-    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(traj.x))):
-        raise ValueError(f"`{name}` holds coefficients or breakpoints that are not finite")
-    return traj
+    return as_trajectory(name, traj, joints=joints, max_degree=max_degree,
+                         strictly_increasing=False)
 
 
 def local_derivative(c: np.ndarray, order: int) -> np.ndarray:
