@@ -234,17 +234,6 @@ def test_a_cubic_file_without_its_degree_key_is_a_cubic_and_others_need_it(tmp_p
         assert info.value.reason == "header"
 
 
-def _limits_of_any_degree() -> bool:
-    try:
-        check_limits(polynomial_trajectory(5), ROBOT)
-    except ValueError:
-        return False
-    return True
-
-
-@pytest.mark.skipif(not _limits_of_any_degree(),
-                    reason="check_limits of degree 5 comes with the degree-generic timing "
-                           "module (issue 11, trajectories/)")
 def test_limits_of_a_quintic_file(tmp_path):
     """The minimum-jerk move q0 + D (10 s³ - 15 s⁴ + 6 s⁵), s = t/T, peaks at 15 D / (8 T)."""
     T = 1.0
