@@ -20,8 +20,9 @@ from .controller_files.files import (ControllerFileError, ReferenceData, read_co
 from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .trajectories import methods
-from .trajectories import (LimitViolation, Trajectory, check_limits, default_virtual_times,
-                           minimum_time, natural_spline, peak_values, plan_trajectory, sample,
+from .trajectories import (FastestTimingError, LimitViolation, Trajectory, best_virtual_points,
+                           check_limits, default_virtual_times, fastest_timing, minimum_time,
+                           natural_spline, peak_values, plan_trajectory, sample,
                            scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
                            virtual_point_spline)
 from .course.teach import TeachInModel
@@ -51,6 +52,9 @@ __all__ = [
     "check_limits",
     "scale_to_limits",
     "time_scaled",
+    "fastest_timing",
+    "best_virtual_points",
+    "FastestTimingError",
     "peak_values",
     "LimitViolation",
     "ComparisonModel",

@@ -112,3 +112,38 @@ def test_check_limits_reports_a_peak_on_a_knot_once():
     viol = check_limits(fast, robot)
     keys = [(v.joint, v.quantity, round(v.time, 9)) for v in viol]
     assert viol and len(keys) == len(set(keys))
+
+
+def test_peak_values_per_segment_and_jerk():
+    traj = example_traj()
+    whole = peak_values(traj)
+    seg = peak_values(traj, per_segment=True)
+    assert seg["velocity"].shape == (traj.c.shape[1], 4)
+    for key in ("velocity", "acceleration", "jerk", "position_max"):
+        np.testing.assert_array_equal(seg[key].max(axis=0), whole[key])
+    # A cubic's jerk is 6 c[0] on each segment (the coefficients are of (t - x_i)^(3 - k)).
+    np.testing.assert_allclose(seg["jerk"], 6 * np.abs(traj.c[0]), rtol=1e-12)
+
+
+def test_peak_values_of_any_degree():
+    # Degree 6 (beyond the controller's quintics): t^6 on [0, 1] has peak jerk 120.
+    from scipy.interpolate import PPoly
+    c = np.zeros((7, 1, 4))
+    c[0] = 1.0
+    peaks = peak_values(PPoly(c, [0.0, 1.0]))
+    np.testing.assert_allclose(peaks["jerk"], 120.0)
+    np.testing.assert_allclose(peaks["velocity"], 6.0)
+
+
+def test_check_limits_with_jerk_limits():
+    traj = example_traj()
+    jerk = peak_values(traj)["jerk"]
+    loose = check_limits(traj, Scara(), jerk_limits=jerk * 1.01)
+    assert all(v.quantity != "jerk" for v in loose)
+    viol = [v for v in check_limits(traj, Scara(), jerk_limits=jerk * 0.5) if v.quantity == "jerk"]
+    assert {v.joint for v in viol} == {0, 1, 2, 3}
+    worst = max(abs(v.value) for v in viol if v.joint == 0)
+    assert worst == pytest.approx(jerk[0], rel=1e-12)
+    assert "rad/s³" in str(viol[0]) or "m/s³" in str(viol[0])
+    with pytest.raises(ValueError, match=r"`jerk_limits` must be positive.*`jerk_limits\[1\]`"):
+        check_limits(traj, Scara(), jerk_limits=[1.0, 0.0, 1.0, 1.0])

@@ -1,7 +1,8 @@
 """Trajectories through the joint path: the methods, sampling, limits and timing.
 
-Section 2 of the paper (the natural and the virtual-point cubic splines) and
-section 1 (the trapezoidal point-to-point move the robot shipped with).  Each
+Section 2 of the paper (the natural and the virtual-point cubic splines),
+section 1 (the trapezoidal point-to-point move the robot shipped with), and
+minimum-time timing of a path under the robot's limits (:mod:`.fastest`).  Each
 method module registers itself in :mod:`.methods` when it is imported; the
 order below is the registry's order.
 """
@@ -14,8 +15,12 @@ from .point_to_point import minimum_time, trapezoidal, trapezoidal_path
 from .timing import (LimitViolation, check_limits, peak_values, sample, sample_times,
                      scale_to_limits, time_scaled)
 from .plan import plan_trajectory
+from .fastest import (FastestTimingError, active_limits, best_virtual_points, fastest_timing,
+                      limit_usage, retimable_methods)
 
 __all__ = ["methods", "MAX_DEGREE", "Trajectory", "natural_spline", "virtual_point_spline",
            "default_virtual_times", "trapezoidal", "minimum_time", "trapezoidal_path",
            "LimitViolation", "check_limits", "peak_values", "sample", "sample_times",
-           "scale_to_limits", "time_scaled", "plan_trajectory"]
+           "scale_to_limits", "time_scaled", "plan_trajectory", "fastest_timing",
+           "best_virtual_points", "FastestTimingError", "active_limits", "limit_usage",
+           "retimable_methods"]

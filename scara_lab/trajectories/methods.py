@@ -153,6 +153,13 @@ class Method:
         ``build`` takes the robot (e.g. for its limits).
     interpolates : bool
         The trajectory passes through every path point at its time.
+    retimable : bool or None
+        Whether :func:`scara_lab.fastest_timing` may choose the times of the
+        path points (the method builds a trajectory through the points at any
+        times it is given, and its conditions keep their meaning).  ``None``
+        (the default): when it interpolates and does not use the robot (a
+        method that reads the robot's limits, like the trapezoidal moves,
+        times itself).  See :attr:`can_retime`.
     summary : str
         One line on what it is (help texts, the README).
     """
@@ -166,6 +173,7 @@ class Method:
     uses_robot: bool = False
     interpolates: bool = True
     summary: str = ""
+    retimable: bool | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.fullmatch(self.name):
@@ -180,10 +188,20 @@ class Method:
                 raise ValueError(f"method {self.name!r}: `conditions` must hold Condition "
                                  f"objects, got {type(c).__name__}")
         object.__setattr__(self, "conditions", conditions)
+        if self.retimable is not None and not isinstance(self.retimable, bool):
+            raise ValueError(f"method {self.name!r}: `retimable` must be True, False or None, "
+                             f"got {self.retimable!r}")
         for key, quantity in self.parameter_quantities.items():
             if quantity not in QUANTITIES:
                 raise ValueError(f"method {self.name!r}: parameter {key!r} has quantity "
                                  f"{quantity!r}; valid {', '.join(QUANTITIES)}")
+
+    @property
+    def can_retime(self) -> bool:
+        """Whether minimum-time timing applies (:attr:`retimable`, or its default)."""
+        if self.retimable is None:
+            return bool(self.interpolates and not self.uses_robot)
+        return bool(self.retimable)
 
     @property
     def condition_names(self) -> tuple[str, ...]:

@@ -2,26 +2,29 @@
 
 The controller runs at 1 kHz (section 4): :func:`sample` gives position,
 velocity and acceleration every ``dt``.  :func:`check_limits` finds every
-violation of the robot's joint, velocity and acceleration limits exactly,
-from the cubic coefficients (no sampling), and :func:`scale_to_limits`
-stretches time uniformly until the trajectory is feasible.
+violation of the robot's joint, velocity and acceleration limits (and of
+jerk limits, when given) exactly, from the polynomial coefficients (no
+sampling), and :func:`scale_to_limits` stretches time uniformly until the
+trajectory is feasible.  :mod:`.fastest` chooses the interval lengths
+instead.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import as_instance, as_scalar
+from .._validate import as_per_joint, as_scalar
 from ..robot.scara import JOINT_NAMES, JOINT_UNITS, Scara
 from . import methods
 from .trajectory import (UNKNOWN_METHOD, Trajectory, check_trajectory, evaluate_local,
                          local_derivative)
 
 __all__ = ["sample", "sample_times", "check_limits", "scale_to_limits", "LimitViolation",
-           "peak_values"]
+           "peak_values", "as_jerk_limits"]
 
 
 def sample_times(traj: PPoly, dt: float = 1e-3) -> np.ndarray:
@@ -74,14 +77,15 @@ class LimitViolation:
     """One limit exceeded: on which joint, of what, when, by how much."""
 
     joint: int
-    quantity: str          # "position", "velocity" or "acceleration"
+    quantity: str          # "position", "velocity", "acceleration" or "jerk"
     time: float
     value: float
     limit: float
 
     def __str__(self) -> str:
         unit = JOINT_UNITS[self.joint] if self.joint < 4 else ""
-        suffix = {"position": "", "velocity": "/s", "acceleration": "/s²"}[self.quantity]
+        suffix = {"position": "", "velocity": "/s", "acceleration": "/s²",
+                  "jerk": "/s³"}[self.quantity]
         name = JOINT_NAMES[self.joint] if self.joint < 4 else f"joint {self.joint}"
         return (f"{name} {self.quantity} {self.value:.4g} {unit}{suffix} at t = {self.time:.4f} s "
                 f"beyond the limit {self.limit:.4g} {unit}{suffix}")
@@ -167,21 +171,48 @@ def _extrema(traj: PPoly, order: int) -> tuple[np.ndarray, np.ndarray]:
     return x[:-1, None, None] + taus, vals
 
 
-def peak_values(traj: PPoly) -> dict[str, np.ndarray]:
-    """Exact peaks per joint: ``min``/``max`` position, ``|velocity|``, ``|acceleration|``."""
-    check_trajectory(traj)
+def peak_values(traj: PPoly, per_segment: bool = False) -> dict[str, np.ndarray]:
+    """Exact peaks per joint: ``min``/``max`` position, ``|velocity|``, ``|acceleration|``, ``|jerk|``.
+
+    Parameters
+    ----------
+    traj : PPoly
+        A trajectory of any polynomial degree (the extrema come from the
+        coefficients: the segment ends and the real roots of the next
+        derivative).
+    per_segment : bool
+        Give the peaks of every segment, shape ``(segments, joints)``,
+        instead of over the whole trajectory, shape ``(joints,)``.
+
+    Returns
+    -------
+    dict
+        ``"position_min"``, ``"position_max"``, ``"velocity"``,
+        ``"acceleration"``, ``"jerk"``.  Where a derivative jumps at a knot
+        (the jerk of a cubic spline), each side counts for its own segment.
+    """
+    check_trajectory(traj, max_degree=None)
+    axis = 1 if per_segment else (0, 1)
     _, p = _extrema(traj, 0)
-    _, v = _extrema(traj, 1)
-    _, a = _extrema(traj, 2)
-    return {
-        "position_min": p.min(axis=(0, 1)),
-        "position_max": p.max(axis=(0, 1)),
-        "velocity": np.abs(v).max(axis=(0, 1)),
-        "acceleration": np.abs(a).max(axis=(0, 1)),
-    }
+    out = {"position_min": p.min(axis=axis), "position_max": p.max(axis=axis)}
+    for name, order in (("velocity", 1), ("acceleration", 2), ("jerk", 3)):
+        out[name] = np.abs(_extrema(traj, order)[1]).max(axis=axis)
+    return out
 
 
-def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) -> list[LimitViolation]:
+def as_jerk_limits(jerk_limits: Any, name: str = "jerk_limits") -> np.ndarray:
+    """Jerk limits as 4 positive floats (a scalar applies to every joint), or a named ValueError."""
+    j = as_per_joint(name, jerk_limits, (4,))
+    bad = ~(j > 0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"`{name}` must be positive (one per joint: rad/s³, rad/s³, m/s³, "
+                         f"rad/s³), but `{name}[{i}]` is {j[i]:g}")
+    return j
+
+
+def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9,
+                 jerk_limits: Any = None) -> list[LimitViolation]:
     """Every violation of the robot's joint, velocity and acceleration limits.
 
     Parameters
@@ -193,6 +224,9 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
     rtol : float
         Relative tolerance on each limit (so that a trajectory scaled exactly
         to a limit passes).
+    jerk_limits : float or array_like, shape (4,), optional
+        Largest ``|q⃛|`` per joint (rad/s³, rad/s³, m/s³, rad/s³), positive;
+        checked too when given (the robot itself has no jerk limits).
 
     Returns
     -------
@@ -209,16 +243,19 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
                          f"got coefficients of shape {traj.c.shape}")
     out: list[LimitViolation] = []
     lo, hi = robot.joint_limits[:, 0], robot.joint_limits[:, 1]
-    vlim, alim = robot.velocity_limits, robot.acceleration_limits
+    rate_limits = {1: robot.velocity_limits, 2: robot.acceleration_limits}
     pos_scale = np.maximum(np.abs(robot.joint_limits).max(axis=1), 1.0)
-    for quantity, order, tol in (("position", 0, rtol * pos_scale),
-                                 ("velocity", 1, rtol * vlim),
-                                 ("acceleration", 2, rtol * alim)):
+    checks = [("position", 0, rtol * pos_scale), ("velocity", 1, rtol * rate_limits[1]),
+              ("acceleration", 2, rtol * rate_limits[2])]
+    if jerk_limits is not None:
+        rate_limits[3] = as_jerk_limits(jerk_limits)
+        checks.append(("jerk", 3, rtol * rate_limits[3]))
+    for quantity, order, tol in checks:
         times, vals = _extrema(traj, order)            # (segments, candidates, joints)
         if order == 0:
             excess = np.maximum(lo - vals, vals - hi)
         else:
-            excess = np.abs(vals) - (vlim if order == 1 else alim)
+            excess = np.abs(vals) - rate_limits[order]
         worst = np.argmax(excess, axis=1)               # (segments, joints)
         seg_excess = np.take_along_axis(excess, worst[:, None], 1)[:, 0]
         bad = seg_excess > tol
@@ -232,7 +269,7 @@ def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9) ->
                 if order == 0:
                     limit = float(lo[j] if value < lo[j] else hi[j])
                 else:
-                    limit = float(np.copysign((vlim if order == 1 else alim)[j], value))
+                    limit = float(np.copysign(rate_limits[order][j], value))
                 out.append(LimitViolation(j, quantity, float(times[s, worst[s, j], j]), value,
                                           limit))
     out.sort(key=lambda v: (v.time, v.joint))

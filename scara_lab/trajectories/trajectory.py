@@ -149,7 +149,7 @@ class Trajectory(PPoly):
 
 
 def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None,
-                     max_degree: int = MAX_DEGREE) -> PPoly:
+                     max_degree: int | None = MAX_DEGREE) -> PPoly:
     """``traj`` itself, after checking that the course can use it.
 
     Parameters
@@ -160,8 +160,9 @@ def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None
         The argument's name in messages.
     joints : int, optional
         The number of joints required (4 for the SCARA).
-    max_degree : int
-        The highest degree accepted.
+    max_degree : int or None
+        The highest degree accepted (None: any, for computations such as
+        exact peaks that work for every degree).
 
     Raises
     ------
@@ -173,7 +174,7 @@ def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None
         raise ValueError(f"`{name}` must be a trajectory (a scipy.interpolate.PPoly), got "
                          f"{type(traj).__name__}")
     c = traj.c
-    if c.shape[0] - 1 > max_degree:
+    if max_degree is not None and c.shape[0] - 1 > max_degree:
         raise ValueError(f"`{name}` has segments of degree {c.shape[0] - 1}; the course handles "
                          f"degrees up to {max_degree} (coefficients of shape {c.shape})")
     if joints is not None and (c.ndim != 3 or c.shape[2] != joints):
