@@ -5,7 +5,9 @@ Commands
 plan
     Cartesian path points (a CSV file, or the built-in example path) →
     inverse kinematics → trajectory → the reference file and the coefficient
-    file of section 4, with a summary.
+    file of section 4, with a summary.  ``--fastest`` chooses the times of
+    the points for the least duration within the robot's limits
+    (:func:`scara_lab.fastest_timing`).
 verify
     Read and verify a controller file (the paper's step a); exit status 0
     only for a good file.
@@ -32,6 +34,7 @@ from .robot.path import example_path, joint_path, read_path_csv
 from .robot.scara import Scara, UnreachableError
 from .trajectories import methods
 from .trajectories.plan import plan_trajectory
+from .trajectories.fastest import fastest_timing, retimable_methods
 from .trajectories.timing import check_limits, sample_times, scale_to_limits
 
 PROG = "python -m scara_lab"
@@ -71,6 +74,19 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _jerk_limits(text: str) -> list[float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not one number or four, comma-separated") \
+            from None
+    if len(values) not in (1, 4) or not all(0 < v < float("inf") for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} must be one positive number or four, "
+                                         f"comma-separated (one per joint)")
+    return values
+
+
 def _methods_help() -> str:
     """One line per registered method, for ``plan --help``."""
     return "\n".join(f"  {m.name:<12} {m.summary or m.label}" for m in methods.all_methods())
@@ -106,8 +122,16 @@ def _build_parser() -> argparse.ArgumentParser:
                       help="sample period of the reference file in s (default: 0.001)")
     plan.add_argument("--bare", action="store_true",
                       help="write the paper's matrices alone, without the # header")
-    plan.add_argument("--scale-to-limits", action="store_true",
-                      help="stretch time until the robot's limits are respected")
+    timing = plan.add_mutually_exclusive_group()
+    timing.add_argument("--scale-to-limits", action="store_true",
+                        help="stretch time until the robot's limits are respected")
+    timing.add_argument("--fastest", action="store_true",
+                        help="choose the times of the points (and the virtual points) that take "
+                             "the least time within the robot's limits (methods: "
+                             + ", ".join(retimable_methods()) + ")")
+    plan.add_argument("--jerk-limits", type=_jerk_limits, metavar="J[,J,J,J]", default=None,
+                      help="with --fastest: largest |jerk| per joint (rad/s^3, rad/s^3, m/s^3, "
+                           "rad/s^3), one value or four")
 
     verify = _add_command(
         sub, "verify", _cmd_verify, help="verify a reference or coefficient file",
@@ -149,7 +173,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for key, i in (("v0", 0), ("vf", -1)):
             what = f"{args.csv}{_line_of_point(args.csv, i % len(points.t))}"
             conditions[key] = robot.joint_velocity(q[i], end_velocities[i], what=what)
-    traj = plan_trajectory(points.t, q, method.name, robot, **conditions)
+    if args.jerk_limits is not None and not args.fastest:
+        raise _UsageError(f"{PROG} plan: --jerk-limits applies with --fastest only "
+                          f"(see {PROG} plan --help)")
+    if args.fastest:
+        traj = fastest_timing(points.t, q, robot, method.name, args.jerk_limits, **conditions)
+    else:
+        traj = plan_trajectory(points.t, q, method.name, robot, **conditions)
     if args.scale_to_limits:
         traj = scale_to_limits(traj, robot)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -162,15 +192,25 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     print(f"planned {points.t.size} path points from {source}: {args.method} method, "
           f"elbow {args.elbow}")
     print(f"duration {traj.duration:.3f} s, {segments} segments")
+    if args.fastest:
+        info = traj.parameters["fastest"]
+        active = ", ".join(f"{a['joint']} {a['limit']} on segment {a['segment']}"
+                           for a in info["active"])
+        print(f"fastest timing: {traj.duration:.3f} s against {info['uniform_duration']:.3f} s "
+              f"for uniform scaling; limits reached: {active}")
+        if info["virtual_fractions"] is not None:
+            fa, fb = info["virtual_fractions"]
+            print(f"virtual points at {fa:.3f} of the first and {fb:.3f} of the last interval")
     delays = traj.parameters.get("delays")
     if delays and max(delays) > 0:
         print(f"the robot's limits lengthen some moves: the last point is reached "
               f"{max(delays):.3f} s late")
     print(f"reference file    {ref}  {rows} rows at {args.dt:g} s, {ref.stat().st_size} bytes")
     print(f"coefficient file  {coef}  {segments} rows, {coef.stat().st_size} bytes")
-    violations = check_limits(traj, robot)
+    violations = check_limits(traj, robot, jerk_limits=args.jerk_limits)
     if not violations:
-        print("limits: within the robot's joint, velocity and acceleration limits")
+        print("limits: within the robot's joint, velocity and acceleration limits"
+              + (" and the jerk limits" if args.jerk_limits is not None else ""))
         return EXIT_OK
     print(f"limits: {len(violations)} violation(s), the first: {violations[0]}")
     print(f"{PROG} plan: warning: the trajectory breaks the robot's limits "
@@ -230,6 +270,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     try:
         return args.func(args)
+    except _UsageError as exc:           # a combination of options argparse cannot see
+        print(exc, file=sys.stderr)
+        return EXIT_USAGE
     except (ValueError, OSError) as exc:
         print(f"{PROG} {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_ERROR

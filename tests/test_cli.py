@@ -232,3 +232,50 @@ def test_a_real_process(tmp_path):
                           timeout=120)
     assert done.returncode == 1 and done.stdout == ""
     assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+
+
+# ---------------------------------------------------------------------------- plan --fastest
+def test_plan_fastest_writes_the_minimum_time_trajectory(tmp_path, capsys):
+    import scara_lab as sl
+    status, out, err = run(capsys, "plan", "--fastest", "--out", str(tmp_path / "o"))
+    assert status == 0 and err == ""
+    traj = read_coefficient_file(tmp_path / "o" / "coefficients.txt")
+    path = example_path()
+    q = sl.joint_path(path.t, path.poses)
+    expected = sl.fastest_timing(path.t, q)
+    np.testing.assert_array_equal(traj.c, expected.c)
+    uniform = expected.parameters["fastest"]["uniform_duration"]
+    assert f"fastest timing: {traj.duration:.3f} s against {uniform:.3f} s" in out
+    assert "limits reached: " in out and "on segment" in out
+    assert "virtual points at 0.050 of the first" in out
+    assert sl.check_limits(traj) == []
+    assert "limits: within the robot's joint, velocity and acceleration limits" in out
+
+
+def test_plan_fastest_with_jerk_limits_and_a_csv(tmp_path, capsys):
+    import scara_lab as sl
+    path = csv_file(tmp_path, GOOD_ROWS)
+    status, out, err = run(capsys, "plan", str(path), "--fastest", "--method", "natural",
+                           "--jerk-limits", "80,120,40,300", "--out", str(tmp_path / "o"))
+    assert status == 0, err
+    traj = read_coefficient_file(tmp_path / "o" / "coefficients.txt")
+    assert traj.method == "natural" and traj.c.shape[1] == 2
+    assert sl.check_limits(traj, jerk_limits=[80, 120, 40, 300]) == []
+    assert "and the jerk limits" in out
+    assert traj.parameters["fastest"]["jerk_limits"] == [80.0, 120.0, 40.0, 300.0]
+
+
+@pytest.mark.parametrize("argv, status, match", [
+    (["--fastest", "--method", "trapezoidal"], 1,
+     "minimum-time timing does not apply to the 'trapezoidal' method"),
+    (["--jerk-limits", "100"], 2, "--jerk-limits applies with --fastest only"),
+    (["--fastest", "--scale-to-limits"], 2, "not allowed with argument --fastest"),
+    (["--fastest", "--jerk-limits", "1,2"], 2, "must be one positive number or four"),
+    (["--fastest", "--jerk-limits", "-3"], 2, "must be one positive number or four"),
+    (["--fastest", "--jerk-limits", "x"], 2, "is not one number or four"),
+])
+def test_plan_fastest_refusals(tmp_path, capsys, argv, status, match):
+    got, out, err = run(capsys, "plan", *argv, "--out", str(tmp_path / "o"))
+    assert got == status
+    assert match in one_line(err)
+    assert not (tmp_path / "o").exists()

@@ -1,4 +1,5 @@
-"""The core never imports matplotlib or ipywidgets (only the plotting and widget modules do)."""
+"""The core never imports matplotlib or ipywidgets (only the plotting and widget modules do), nor toppra
+(the notebooks, tests and benchmarks compare with it)."""
 
 import pkgutil
 import subprocess
@@ -24,7 +25,7 @@ def test_core_imports_no_gui_libraries():
         "import importlib, sys\n"
         f"for name in {names!r}:\n"
         "    importlib.import_module(name)\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'ipywidgets', 'ipympl'))\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'ipywidgets', 'ipympl', 'toppra'))\n"
         "print(','.join(bad))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
