@@ -17,6 +17,7 @@ __all__ = [
     "as_int",
     "as_index",
     "as_choice",
+    "as_bool",
     "as_instance",
     "as_times",
     "as_path_values",
@@ -173,6 +174,19 @@ def as_choice(name: str, value: Any, choices: Any) -> Any:
         listed = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " or " + shown[-1]
         raise ValueError(f"`{name}` must be {listed}, got {value!r:.80}")
     return value
+
+
+def as_bool(name: str, value: Any) -> bool:
+    """``True`` or ``False`` (numpy's bools too); anything else, even 0 or "no", is refused.
+
+    Raises
+    ------
+    ValueError
+        ``"`name` must be True or False, got <value>"``.
+    """
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"`{name}` must be True or False, got {value!r:.80}")
+    return bool(value)
 
 
 def as_instance(name: str, value: Any, cls: type | tuple[type, ...], what: str) -> Any:

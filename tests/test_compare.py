@@ -194,3 +194,37 @@ def test_bad_edits_are_named_and_keep_the_state(model, call, match):
     with pytest.raises(ValueError, match=match):
         call(model)
     assert model.result.revision == before
+
+
+def test_minimum_time_version_of_each_method():
+    import scara_lab as sl
+    m = ComparisonModel(methods=("natural", "virtual", "trapezoidal"))
+    plain = m.result
+    assert plain.fastest == () and not m.fastest
+    r = m.set_fastest(True)
+    assert m.fastest and r.fastest == ("natural", "virtual")          # trapezoidal times itself
+    for name in ("natural", "virtual"):
+        traj = r.trajectories[name]
+        expected = sl.fastest_timing(m.t, m.q, m.robot, name,
+                                     **({"t_virtual": m.virtual_times} if name == "virtual" else {}))
+        np.testing.assert_array_equal(traj.c, expected.c)
+        assert r.readouts[name].feasible and r.readouts[name].duration == traj.duration
+        assert r.readouts[name].duration < plain.readouts[name].duration
+        # The points are passed at the new times, which the result gives for the plot.
+        np.testing.assert_allclose(traj(r.point_times[name])[:, m.joint], r.q_points, atol=1e-12)
+    np.testing.assert_array_equal(r.point_times["trapezoidal"], m.t)
+    np.testing.assert_array_equal(r.virtual_times, r.trajectories["virtual"].virtual_times)
+    # Edits recompute the minimum-time versions; end conditions are kept.
+    r = m.set_end_conditions(v0=0.4)
+    assert r.readouts["virtual"].v_start == pytest.approx(0.4, abs=1e-9)
+    assert r.readouts["virtual"].feasible
+    # A condition no timing can meet is refused, and nothing changes.
+    with pytest.raises(ValueError, match="no timing"):
+        m.set_end_conditions(v0=3.5)
+    assert m.end_conditions()["v0"] == 0.4 and m.fastest
+    r = m.set_fastest(False)
+    assert r.fastest == () and r.readouts["virtual"].duration == pytest.approx(m.t[-1] - m.t[0])
+    with pytest.raises(ValueError, match="`on` must be True or False"):
+        m.set_fastest("yes")
+    with pytest.raises(ValueError, match="`fastest` must be True or False"):
+        ComparisonModel(fastest=1)

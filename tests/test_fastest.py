@@ -349,9 +349,17 @@ def test_bad_paths_are_named():
 
 def test_infeasible_limits_are_reported_never_returned():
     # An end velocity beyond the limit: no timing can keep it.
-    with pytest.raises(FastestTimingError, match="theta1 velocity"):
+    with pytest.raises(FastestTimingError, match=r"`v0\[0\]` = 4 is not below theta1's velocity "
+                                                 r"limit 3: no timing can meet it"):
         fastest_timing(T_FAST, Q, ROBOT, v0=[4.0, 0.0, 0.0, 0.0])
     assert issubclass(FastestTimingError, ValueError)
+    # The quill rests at its lowest position, stays there for the next point and then rises:
+    # a natural spline dips below the stroke between the first two points, however timed.
+    q = np.zeros((3, 4))
+    q[:, 0] = [0.0, 0.5, 1.0]
+    q[:, 2] = [0.0, 0.0, 0.1]
+    with pytest.raises(FastestTimingError, match="no timing of the 'natural' method.*d3 position"):
+        fastest_timing([0.0, 1.0, 2.0], q, ROBOT, method="natural")
 
 
 # ----------------------------------------------------------------------------- virtual points

@@ -200,6 +200,53 @@ def test_fit_times_to_limits(model):
     assert model.fit_times_to_limits() == 1.0
 
 
+def test_fastest_timing(model):
+    poses, order = model.poses, model.t
+    uniform = TeachInModel()
+    uniform.fit_times_to_limits()
+    fast = model.fastest_timing()
+    r = model.result
+    # The same points, in order, at new times; exactly within the limits (dense, independent).
+    assert np.array_equal(model.poses, poses) and np.all(np.diff(model.t) > 0)
+    assert model.t[0] == order[0] and r.feasible
+    ts = np.linspace(r.t[0], r.t[-1], 100_001)
+    v = np.abs(r.trajectory(ts, 1)).max(axis=0) / model.robot.velocity_limits
+    a = np.abs(r.trajectory(ts, 2)).max(axis=0) / model.robot.acceleration_limits
+    assert max(v.max(), a.max()) <= 1.0 and max(v.max(), a.max()) >= 1 - 1e-6
+    # It is the library's minimum-time trajectory, and faster than the uniform stretch
+    # of the starting path (which fit_times_to_limits would give after squeezing it).
+    assert r.duration == pytest.approx(fast.duration, rel=1e-12)
+    np.testing.assert_allclose(r.trajectory.c, fast.c, rtol=1e-9, atol=1e-9)
+    assert r.duration < 0.7 * fast.parameters["fastest"]["uniform_duration"]
+    assert model.virtual_fractions == tuple(fast.parameters["fastest"]["virtual_fractions"])
+    # The virtual points follow their intervals through later edits; reset forgets them.
+    model.add_point(-0.2, 0.4)
+    fa, fb = model.virtual_fractions
+    tv = model.result.trajectory.virtual_times
+    t = model.t
+    assert tv[0] == pytest.approx(t[0] + fa * (t[1] - t[0]))
+    assert tv[1] == pytest.approx(t[-2] + fb * (t[-1] - t[-2]))
+    assert model.fit_times_to_limits() > 1.0 and model.result.feasible
+    model.reset()
+    assert model.virtual_fractions is None
+    assert np.array_equal(model.result.trajectory.virtual_times,
+                          sl.default_virtual_times(sl.example_path().t))
+
+
+def test_fastest_timing_refused_leaves_the_model_as_it_was(model):
+    model.set_method("trapezoidal")
+    before = model.result
+    with pytest.raises(ValueError, match="does not apply to the 'trapezoidal' method"):
+        model.fastest_timing()
+    assert model.result is before
+    model.set_method("natural")
+    with pytest.raises(ValueError, match="`jerk_limits` must be positive"):
+        model.fastest_timing(jerk_limits=-1.0)
+    fast = model.fastest_timing(jerk_limits=100.0)
+    assert sl.check_limits(model.result.trajectory, jerk_limits=100.0) == []
+    assert model.virtual_fractions is None and fast.method == "natural"
+
+
 def test_reset(model):
     model.add_point(-0.2, 0.4)
     model.set_method("natural")

@@ -46,3 +46,16 @@ def test_zero_dimensional_non_finite_message_has_no_empty_index():
 def test_none_is_named_as_none_not_as_nan():
     with pytest.raises(ValueError, match="`kp` must be an array of real numbers, got None"):
         as_finite_array("kp", None)
+
+
+@pytest.mark.parametrize("value", [True, False, np.bool_(True)])
+def test_as_bool_takes_bools(value):
+    from scara_lab._validate import as_bool
+    assert as_bool("on", value) is bool(value)
+
+
+@pytest.mark.parametrize("value", [0, 1, "no", None, np.array([True])])
+def test_as_bool_refuses_the_rest(value):
+    from scara_lab._validate import as_bool
+    with pytest.raises(ValueError, match="`on` must be True or False"):
+        as_bool("on", value)

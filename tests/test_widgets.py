@@ -60,7 +60,7 @@ def test_compare_css_classes(compare):
     every_widget_has_a_class(compare)
     names = classes(compare)
     expected = {"scara-compare-app", "scara-compare-figure", "scara-compare-joint",
-                "scara-compare-status", "scara-compare-revision",
+                "scara-compare-status", "scara-compare-revision", "scara-compare-fastest",
                 "scara-compare-slider-fa", "scara-compare-slider-fb"}
     expected |= {f"scara-compare-slider-{k}{i}" for k in "tq" for i in range(6)}
     expected |= {f"scara-compare-slider-{k}" for k in ("v0", "vf", "a0", "af")}
@@ -146,6 +146,27 @@ def test_compare_limit_violation_readout(compare):
     assert compare.readout_text("virtual", "violations").startswith("0")
 
 
+def test_compare_minimum_time_toggle(compare):
+    before = compare.result.readouts["virtual"].duration
+    compare.fastest_toggle.value = True
+    r = compare.result
+    assert r.fastest == ("natural", "virtual") and compare.model.fastest
+    assert r.readouts["virtual"].duration < 0.7 * before
+    assert "minimum-time version of natural, virtual" in compare.status_text
+    # The plot shows the new times: the path points sit at them.
+    for name in ("natural", "virtual"):
+        np.testing.assert_array_equal(compare.plot.points[name].get_xdata(), r.point_times[name])
+        assert compare.plot.curves[name][0].get_xdata()[-1] == pytest.approx(
+            r.trajectories[name].x[-1])
+    # An edit no timing can meet (θ1 starting at its speed limit) springs back and says why.
+    compare.set_end_conditions(v0=3.0)
+    assert "refused" in compare.status_text and "no timing can meet it" in compare.status_text
+    assert compare.end_sliders["v0"].value == 0.0 and compare.model.end_conditions()["v0"] == 0.0
+    compare.set_fastest(False)
+    assert compare.result.fastest == () and not compare.fastest_toggle.value
+    assert compare.result.readouts["virtual"].duration == pytest.approx(before)
+
+
 def test_compare_update_draws_the_figure(compare, monkeypatch):
     drawn = []
     monkeypatch.setattr(compare.figure.canvas, "draw_idle", lambda: drawn.append(1))
@@ -168,7 +189,7 @@ def test_teach_css_classes(teach):
                 "scara-teach-mode", "scara-teach-method", "scara-teach-elbow",
                 "scara-teach-selected", "scara-teach-x", "scara-teach-y", "scara-teach-time",
                 "scara-teach-z", "scara-teach-phi", "scara-teach-delete", "scara-teach-fit",
-                "scara-teach-reset"}
+                "scara-teach-fastest", "scara-teach-reset"}
     assert expected <= classes(teach)
 
 
@@ -308,6 +329,22 @@ def test_teach_method_elbow_fit_reset(teach):
     assert not [v for v in teach.result.violations if v.quantity != "position"]
     teach.reset_button.click()
     assert teach.n_points == 6 and teach.result.duration == 3.0
+
+
+def test_teach_fastest_timing_button(teach):
+    teach.fastest_button.click()
+    r = teach.result
+    assert r.feasible and r.duration < 0.7 * 1.914      # uniform scaling: 1.914 s
+    assert "fastest timing: " in teach.status_text
+    assert "uniform scaling: 1.914 s" in teach.status_text
+    assert "a limit is reached on" in teach.status_text
+    assert f"duration <b>{r.duration:.3f}</b> s" in teach.duration.value
+    assert teach.draws                                   # the figures were redrawn
+    teach.set_method("trapezoidal")
+    duration = teach.result.duration
+    assert teach.fastest_times() is None
+    assert "refused" in teach.status_text and "trapezoidal" in teach.status_text
+    assert teach.result.duration == duration
 
 
 def test_teach_refused_elbow_springs_back(teach):

@@ -24,6 +24,13 @@ joint's end velocities and accelerations, the peak ``|q̇|`` and ``|q̈|`` of
 every joint (exact, from the coefficients) and the limit violations found by
 :func:`scara_lab.check_limits`.
 
+With :meth:`ComparisonModel.set_fastest` each compared method that can be
+retimed is shown in its *minimum-time version* instead
+(:func:`scara_lab.fastest_timing`: the same points and end conditions, the
+times of the points, and of the virtual points, chosen for the least duration
+within the robot's limits; the time sliders' values are then only its
+starting guess).
+
 Indices are 0-based, as in the core's error messages (``t[0]`` is the
 first path point).
 """
@@ -36,11 +43,12 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import (as_finite_array, as_index, as_int, as_path_values, as_per_joint,
-                         as_scalar, as_times)
+from .._validate import (as_bool, as_finite_array, as_index, as_int, as_path_values,
+                         as_per_joint, as_scalar, as_times)
 from ..robot.path import example_path, joint_path
 from ..robot.scara import JOINT_NAMES, Scara, as_robot
 from ..trajectories import Trajectory, methods
+from ..trajectories.fastest import fastest_timing
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["ComparisonModel", "ComparisonResult", "SplineReadout", "DEFAULT_METHODS",
@@ -114,8 +122,14 @@ class ComparisonResult:
         Samples of the chosen joint on a uniform grid over each trajectory,
         for plotting.
     readouts : dict of str to SplineReadout
+    point_times : dict of str to ndarray, shape (n,)
+        Per method, the times at which its trajectory passes the path points:
+        ``t_points``, or the times its minimum-time version chose.
+    fastest : tuple of str
+        The methods shown in their minimum-time version (empty unless the
+        model's :attr:`~ComparisonModel.fastest` is on).
     virtual_times : ndarray, shape (2,)
-        Where the virtual points sit (for the methods that have them).
+        Where the virtual points sit (those of ``virtual_method``).
     virtual_method : str or None
         The first compared method that has virtual points (the one the
         virtual points are drawn on), or None.
@@ -132,6 +146,8 @@ class ComparisonResult:
     trajectories: dict[str, Trajectory]
     curves: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
     readouts: dict[str, SplineReadout]
+    point_times: dict[str, np.ndarray]
+    fastest: tuple[str, ...]
     virtual_times: np.ndarray
     virtual_method: str | None
     virtual_positions: np.ndarray | None
@@ -166,6 +182,9 @@ class ComparisonModel:
     methods : sequence of str
         Two or more registered method names (:func:`scara_lab.methods.names`),
         in display order.  Default :data:`DEFAULT_METHODS`.
+    fastest : bool
+        Show each method that can be retimed in its minimum-time version
+        (:meth:`set_fastest`).
 
     Examples
     --------
@@ -189,9 +208,11 @@ class ComparisonModel:
         virtual_fractions: tuple[float, float] | None = None,
         samples: int = DEFAULT_SAMPLES,
         methods: Any = DEFAULT_METHODS,
+        fastest: bool = False,
     ) -> None:
         self.robot = as_robot(robot)
         self._methods = _check_methods(methods)
+        self._fastest = as_bool("fastest", fastest)
         if t is None and q is None:
             path = example_path()
             t, q = path.t, joint_path(path.t, path.poses, self.robot)
@@ -239,6 +260,11 @@ class ComparisonModel:
         """The compared methods, in display order."""
         return self._methods
 
+    @property
+    def fastest(self) -> bool:
+        """Whether the methods that can be retimed are shown in their minimum-time version."""
+        return self._fastest
+
     def takes(self, condition: str) -> tuple[str, ...]:
         """Which of the compared methods take ``condition`` (e.g. ``"v0"``, ``"t_virtual"``)."""
         return tuple(m for m in self._methods if methods.get(m).accepts(condition))
@@ -273,6 +299,29 @@ class ComparisonModel:
             return self._recompute()
         except Exception:
             self._methods = old
+            raise
+
+    def set_fastest(self, on: bool = True) -> ComparisonResult:
+        """Show (or stop showing) the minimum-time version of every method that can be retimed.
+
+        Each such method gets :func:`scara_lab.fastest_timing` of the path
+        with the model's end conditions, the virtual points' fractions as
+        its starting guess, and the robot's limits; the others (e.g. the
+        trapezoidal moves, which time themselves) stay as they are.
+
+        Raises
+        ------
+        ValueError
+            No timing meets the limits (e.g. an imposed end velocity beyond
+            its limit); the model stays as it was.
+        """
+        new = as_bool("on", on)
+        old = self._fastest
+        self._fastest = new
+        try:
+            return self._recompute()
+        except Exception:
+            self._fastest = old
             raise
 
     def set_joint(self, joint: int) -> ComparisonResult:
@@ -362,10 +411,20 @@ class ComparisonModel:
         tv = _virtual_times(t, fractions)
         given = dict(self._ends, t_virtual=tv)
         trajs: dict[str, Trajectory] = {}
+        point_times: dict[str, np.ndarray] = {}
+        fastest = []
         for name in self._methods:
             m = methods.get(name)
-            trajs[name] = m(t, q, robot=self.robot,
-                            **{k: v for k, v in given.items() if m.accepts(k)})
+            conditions = {k: v for k, v in given.items() if m.accepts(k)}
+            if self._fastest and m.can_retime:
+                traj = fastest_timing(t, q, self.robot, name, **conditions)
+                tv_fast = traj.virtual_times
+                point_times[name] = traj.x if tv_fast is None else traj.x[~np.isin(traj.x, tv_fast)]
+                fastest.append(name)
+            else:
+                traj = m(t, q, robot=self.robot, **conditions)
+                point_times[name] = t.copy()
+            trajs[name] = traj
         curves, readouts = {}, {}
         virtual_method = virtual_positions = None
         for name, traj in trajs.items():
@@ -392,6 +451,7 @@ class ComparisonModel:
             )
             if virtual_method is None and traj.virtual_positions is not None:
                 virtual_method, virtual_positions = name, traj.virtual_positions[:, j].copy()
+                tv = traj.virtual_times.copy()
         self._revision += 1
         return ComparisonResult(
             joint=j,
@@ -401,6 +461,8 @@ class ComparisonModel:
             trajectories=trajs,
             curves=curves,
             readouts=readouts,
+            point_times=point_times,
+            fastest=tuple(fastest),
             virtual_times=tv,
             virtual_method=virtual_method,
             virtual_positions=virtual_positions,

@@ -586,7 +586,7 @@ class ComparisonPlot:
             t, *data = result.curves[name]
             for line, y in zip(self.curves[name], data):
                 line.set_data(t, y)
-            self.points[name].set_data(t_pts, q_pts)
+            self.points[name].set_data(result.point_times.get(name, t_pts), q_pts)
             r = result.readouts[name]
             self.ends[name].set_data([t[0], t[-1]], [r.v_start, r.v_end])
         if result.virtual_method is not None:

@@ -25,16 +25,20 @@ from typing import Any
 import numpy as np
 
 from .._validate import as_choice, as_index, as_instance, as_scalar
-from .compare import check_samples
+from .compare import _virtual_times, check_samples
 from ..robot.path import PathPoints, example_path, joint_path
 from ..robot.scara import Elbow, Scara, as_robot
 from ..trajectories import Trajectory, methods
+from ..trajectories.fastest import fastest_timing
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["TeachInModel", "TeachResult"]
 
 #: Samples of the plotted profiles and Cartesian path.
 DEFAULT_SAMPLES = 241
+
+#: ``_commit``'s default: keep the virtual points' fractions as they are.
+_KEEP = object()
 
 
 @dataclass(frozen=True)
@@ -142,8 +146,9 @@ class TeachInModel:
         self.samples = check_samples(samples)
         self._revision = 0
         self._selected: int | None = None
+        self._fractions: tuple[float, float] | None = None
         self._t, self._poses = self._initial[0].copy(), self._initial[1].copy()
-        self._result = self._compute(self._t, self._poses, self._method, self._elbow)
+        self._result = self._compute(self._t, self._poses, self._method, self._elbow, None)
 
     # ------------------------------------------------------------------ state
     @property
@@ -175,6 +180,16 @@ class TeachInModel:
     def selected(self) -> int | None:
         """The selected point (the one the time/orientation widgets edit), or None."""
         return self._selected
+
+    @property
+    def virtual_fractions(self) -> tuple[float, float] | None:
+        """Where the virtual points sit, as fractions of the first and last intervals.
+
+        None (the method's default: the midpoints) until :meth:`fastest_timing`
+        chose them; kept through later edits (the points follow their
+        intervals), back to None on :meth:`reset`.
+        """
+        return self._fractions
 
     @property
     def result(self) -> TeachResult:
@@ -337,9 +352,50 @@ class TeachInModel:
             self._commit(t0 + s * (self._t - t0), self._poses)
         return s
 
+    def fastest_timing(self, jerk_limits: Any = None) -> Trajectory:
+        """Choose the times (and the virtual points) that take the least time within the limits.
+
+        The points keep their order and places; :func:`scara_lab.fastest_timing`
+        chooses every interval and, for a method with virtual points, where
+        they sit (kept as :attr:`virtual_fractions`).  Unlike
+        :meth:`fit_times_to_limits`, which stretches all intervals by one
+        factor, each interval gets its own length, so that some limit is
+        reached on most segments.
+
+        Parameters
+        ----------
+        jerk_limits : float or array_like, shape (4,), optional
+            Largest ``|q⃛|`` per joint.
+
+        Returns
+        -------
+        Trajectory
+            What :func:`scara_lab.fastest_timing` made: its
+            ``parameters["fastest"]`` says which limit is reached on which
+            segment and what uniform scaling would have taken.
+
+        Raises
+        ------
+        ValueError
+            The method cannot be retimed (e.g. the trapezoidal moves), or no
+            timing meets the limits (a :class:`~scara_lab.FastestTimingError`);
+            nothing changes then.
+        """
+        r = self._result
+        kwargs = {}
+        if self._fractions is not None and methods.get(self._method).accepts("t_virtual"):
+            kwargs["t_virtual"] = _virtual_times(self._t, self._fractions)
+        fast = fastest_timing(r.t, r.q, self.robot, self._method, jerk_limits, **kwargs)
+        tv = fast.virtual_times
+        times = fast.x if tv is None else fast.x[~np.isin(fast.x, tv)]
+        fractions = fast.parameters["fastest"]["virtual_fractions"]
+        self._commit(times.copy(), self._poses,
+                     fractions=None if fractions is None else tuple(fractions))
+        return fast
+
     def reset(self) -> None:
-        """Back to the starting points (method and elbow kept)."""
-        self._commit(self._initial[0].copy(), self._initial[1].copy())
+        """Back to the starting points (method and elbow kept, virtual points at their default)."""
+        self._commit(self._initial[0].copy(), self._initial[1].copy(), fractions=None)
         self._selected = None
 
     # ------------------------------------------------------------------ hit tests
@@ -380,20 +436,30 @@ class TeachInModel:
         raise ValueError(f"time of point {i} must stay in order, {where}; got {t:g} s")
 
     def _commit(self, t: np.ndarray, poses: np.ndarray, method: str | None = None,
-                elbow: str | None = None) -> None:
+                elbow: str | None = None, fractions: Any = _KEEP) -> None:
         method = self._method if method is None else method
         elbow = self._elbow if elbow is None else elbow
-        result = self._compute(t, poses, method, elbow)   # raises before anything changes
+        fractions = self._fractions if fractions is _KEEP else fractions
+        # Raises before anything changes.
+        result = self._compute(t, poses, method, elbow, fractions)
         self._t, self._poses = result.t, result.poses
-        self._method, self._elbow = method, elbow
+        self._method, self._elbow, self._fractions = method, elbow, fractions
         self._result = result
 
-    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str) -> TeachResult:
+    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str,
+                 fractions: tuple[float, float] | None) -> TeachResult:
         # Section 3: Cartesian points -> inverse kinematics -> joint path ...
         q = joint_path(t, poses, self.robot, elbow)
         pts = PathPoints(t, poses)
-        # ... -> the chosen interpolation (section 2), with its default conditions.
-        traj = methods.get(method)(pts.t, q, robot=self.robot)
+        # ... -> the chosen interpolation (section 2), with its default conditions, the
+        # virtual points where fastest_timing put them (while they fit: for two points
+        # both share one interval, in order).
+        m = methods.get(method)
+        conditions = {}
+        if (fractions is not None and m.accepts("t_virtual")
+                and (pts.t.size > 2 or fractions[0] < fractions[1])):
+            conditions["t_virtual"] = _virtual_times(pts.t, fractions)
+        traj = m(pts.t, q, robot=self.robot, **conditions)
         grid = np.linspace(traj.x[0], traj.x[-1], self.samples)
         qs, qds, qdds = traj(grid), traj(grid, 1), traj(grid, 2)
         peaks = peak_values(traj)

@@ -36,6 +36,10 @@ Every widget carries a class that starts with ``scara-``.
                                     (this joint's peak |q̇|, |q̈|), violations
                                     (all joints; starts with the count)
 ``scara-readout``                   on every readout above
+``scara-compare-fastest``           ToggleButton "minimum-time version": each
+                                    method that can be retimed is shown with
+                                    the times :func:`~scara_lab.fastest_timing`
+                                    chooses
 ``scara-compare-revision``          HTML "update #N": N grows on each recompute
 ``scara-compare-status``            HTML: why an edit was refused (else empty);
                                     also has ``scara-status-error`` while an
@@ -62,6 +66,8 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
 ``scara-teach-z``, ``-phi``         FloatSlider of the selected point
 ``scara-teach-delete``              Button "delete selected"
 ``scara-teach-fit``                 Button "fit times to limits"
+``scara-teach-fastest``             Button "fastest timing" (the minimum-time times,
+                                    :func:`~scara_lab.fastest_timing`)
 ``scara-teach-reset``               Button "reset"
 ``scara-teach-npoints``             HTML "<b>N</b> points"
 ``scara-teach-duration``            HTML "duration <b>T</b> s"
@@ -339,6 +345,12 @@ class ComparisonApp(_App):
             "scara-compare-readouts")
         self.revision = _css(w.HTML(""), "scara-compare-revision")
         self.status = _css(w.HTML(""), "scara-compare-status")
+        self.fastest_toggle = _css(w.ToggleButton(
+            value=self.model.fastest, description="minimum-time version", icon="bolt",
+            tooltip="show each method that can be retimed with the times that take the least "
+                    "time within the robot's limits", layout=w.Layout(width="14em")),
+            "scara-compare-fastest")
+        self.fastest_toggle.observe(self._on_fastest, names="value")
 
         def group(title: str, items: list[w.Widget]) -> w.VBox:
             head = _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
@@ -357,7 +369,7 @@ class ComparisonApp(_App):
         ], layout=w.Layout(flex_flow="row wrap")), "scara-compare-controls")
         self.widget = _css(w.VBox([
             self.figure_view,
-            _css(w.VBox([grid, _css(w.HBox([self.revision, self.status],
+            _css(w.VBox([grid, _css(w.HBox([self.fastest_toggle, self.revision, self.status],
                                            layout=w.Layout(grid_gap="0 2em")),
                                     "scara-compare-summary")]), "scara-compare-readout-box"),
             sliders,
@@ -390,6 +402,10 @@ class ComparisonApp(_App):
     def set_joint(self, joint: int) -> None:
         """Choose the joint (the dropdown)."""
         self.joint_dropdown.value = int(joint)
+
+    def set_fastest(self, on: bool = True) -> None:
+        """Show the minimum-time versions (the toggle)."""
+        self.fastest_toggle.value = bool(on)
 
     @property
     def result(self) -> ComparisonResult:
@@ -438,6 +454,15 @@ class ComparisonApp(_App):
         self._edit(lambda: self.model.set_end_conditions(**kw),
                    lambda: setattr(self.end_sliders[key], "value",
                                    self.model.end_conditions()[key]))
+
+    def _on_fastest(self, change: dict) -> None:
+        self._edit(lambda: self.model.set_fastest(bool(change["new"])),
+                   lambda: setattr(self.fastest_toggle, "value", self.model.fastest))
+        if self.model.fastest and self.model.fastest == change["new"]:
+            shown = self.model.result.fastest
+            others = [m for m in self.model.methods if m not in shown]
+            self._set_status(f"minimum-time version of {', '.join(shown) or 'no method'}"
+                             + (f"; {', '.join(others)} times itself" if others else ""))
 
     def _on_joint(self, change: dict) -> None:
         if self._syncing:
@@ -578,6 +603,11 @@ class TeachInApp(_App):
                                   "scara-teach-delete")
         self.fit_button = _css(w.Button(description="fit times to limits",
                                         layout=w.Layout(width="12em")), "scara-teach-fit")
+        self.fastest_button = _css(w.Button(description="fastest timing", icon="bolt",
+                                            tooltip="the times (and virtual points) that take "
+                                                    "the least time within the limits",
+                                            layout=w.Layout(width="10em")),
+                                   "scara-teach-fastest")
         self.reset_button = _css(w.Button(description="reset", layout=w.Layout(width="6em")),
                                  "scara-teach-reset")
         self.npoints = _css(w.HTML(""), "scara-teach-npoints")
@@ -595,6 +625,7 @@ class TeachInApp(_App):
             widget.observe(partial(self._on_point_widget, setter), names="value")
         self.delete_button.on_click(lambda _: self.delete_selected())
         self.fit_button.on_click(lambda _: self.fit_times())
+        self.fastest_button.on_click(lambda _: self.fastest_times())
         self.reset_button.on_click(lambda _: self.reset())
 
         point_box = _css(w.VBox([self.selected, self.x_text, self.y_text, self.time_text,
@@ -603,7 +634,9 @@ class TeachInApp(_App):
         summary = _css(w.HBox([self.npoints, self.duration, self.revision],
                               layout=w.Layout(grid_gap="0 2em")), "scara-teach-summary")
         side = _css(w.VBox([self.mode, self.method, self.elbow,
-                            _css(w.HBox([self.fit_button, self.reset_button]),
+                            _css(w.HBox([self.fit_button, self.fastest_button,
+                                         self.reset_button],
+                                        layout=w.Layout(flex_flow="row wrap")),
                                  "scara-teach-buttons"), point_box],
                            layout=w.Layout(min_width="24em")),
                     "scara-teach-controls")
@@ -697,6 +730,23 @@ class TeachInApp(_App):
                          f"times stretched by {s:.3f}")
         self._refresh()
         return s
+
+    def fastest_times(self) -> float | None:
+        """Give the points the times that take the least time within the limits (the button).
+
+        Returns the new duration, or None when refused (the status says why:
+        e.g. the trapezoidal moves time themselves).
+        """
+        fast = self._try(lambda: self.model.fastest_timing())
+        if fast is None:
+            return None
+        info = fast.parameters["fastest"]
+        segments = len({a["segment"] for a in info["active"]})
+        self._set_status(f"fastest timing: {fast.duration:.3f} s (uniform scaling: "
+                         f"{info['uniform_duration']:.3f} s); a limit is reached on {segments} "
+                         f"of {fast.c.shape[1]} segments")
+        self._refresh()
+        return fast.duration
 
     def reset(self) -> None:
         """Back to the starting points."""

@@ -91,7 +91,8 @@ import numpy as np
 from scipy.interpolate import PPoly
 from scipy.optimize import minimize
 
-from .._validate import (as_choice, as_finite_array, as_path_values, as_scalar, as_times)
+from .._validate import (as_bool, as_choice, as_finite_array, as_path_values, as_scalar,
+                         as_times)
 from ..robot.scara import JOINT_NAMES, Scara, as_robot
 from . import methods
 from .methods import Method
@@ -405,15 +406,34 @@ def fastest_timing(t: Any, q: Any, robot: Scara | None = None, method: str = "vi
     m = _retimable(method)
     jerk = None if jerk_limits is None else as_jerk_limits(jerk_limits)
     bounds = _check_bounds(virtual_bounds)
-    if not isinstance(fix_virtual, (bool, np.bool_)):
-        raise ValueError(f"`fix_virtual` must be True or False, got {fix_virtual!r}")
+    fix_virtual = as_bool("fix_virtual", fix_virtual)
     if not np.any(q != q[0]):
         raise ValueError("`q` does not move: every point is the same, so there is no "
                          "shortest time")
     robot.check_joint_limits(q, what="point")
     given = {k: v for k, v in conditions.items() if v is not None}
     prob = _Problem(t, q, robot, m, jerk, given, not fix_virtual, bounds)
+    _check_imposed(m, given, t.size, prob.rates)
     return _solve(prob)
+
+
+def _check_imposed(m: Method, given: dict[str, Any], n: int,
+                   rates: dict[int, np.ndarray]) -> None:
+    """An imposed velocity or acceleration beyond its limit: no timing can help (say so now)."""
+    orders = {"velocity": 1, "acceleration": 2, "jerk": 3}
+    for c in m.conditions:
+        k = orders.get(c.quantity)
+        if c.name not in given or k not in rates or c.shape not in ("end", "per_point"):
+            continue
+        value = c.check(given[c.name], n, (4,))           # (4,) or (n, 4), NaN where free
+        # The result keeps every peak a hair below its limit (_MARGIN), so at the limit is out.
+        over = np.abs(np.nan_to_num(value)) >= rates[k] * (1.0 - 0.5 * _MARGIN)
+        if over.any():
+            idx = tuple(int(i) for i in np.argwhere(over)[0])
+            j = idx[-1]
+            where = f"{c.name}[{', '.join(map(str, idx))}]"
+            raise FastestTimingError(f"`{where}` = {value[idx]:g} is not below {JOINT_NAMES[j]}'s "
+                                     f"{c.quantity} limit {rates[k][j]:g}: no timing can meet it")
 
 
 def _solve(prob: _Problem) -> Trajectory:
@@ -497,7 +517,8 @@ def _solve(prob: _Problem) -> Trajectory:
 
 def _no_timing_message(prob: _Problem, h: np.ndarray, f: np.ndarray | None) -> str:
     from .timing import check_limits
-    for scale in (1.0, 1e3):
+    # Stretched far beyond need the rates are tiny: what is still broken cannot be fixed.
+    for scale in (1e4, 1.0):
         bad = check_limits(prob.build(scale * h, f), prob.robot, jerk_limits=prob.rates.get(3))
         if bad:
             break
