@@ -184,6 +184,7 @@ class _Problem:
         # The first build checks the conditions and gives the virtual points' start.
         first = self._call(t, {**self.conditions, **({self.tv: conditions[self.tv]}
                                                    if self.tv in conditions else {})})
+        self._plan_constraints(first)
         self.fractions = None
         if self.tv is not None:
             tv = first.parameters.get(self.tv)
@@ -202,6 +203,39 @@ class _Problem:
     def _call(self, t: np.ndarray, conditions: dict[str, Any]) -> Trajectory:
         return self.method(t, self.q, robot=self.robot, **conditions)
 
+    def _raw(self, h: np.ndarray, f: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Coefficients and knots from the method's own build (checked once, at the start)."""
+        t = self.times(h)
+        kwargs = dict(self.conditions)
+        if self.tv is not None:
+            kwargs[self.tv] = np.array([t[0] + f[0] * h[0], t[-2] + f[1] * h[-1]])
+        if self.method.uses_robot:
+            kwargs["robot"] = self.robot
+        pp = self.method.build(t, self.q, **kwargs)
+        return np.asarray(pp.c, dtype=float).reshape(pp.c.shape[:2] + (-1,)), np.asarray(pp.x)
+
+    def _plan_constraints(self, traj: Trajectory) -> None:
+        """Which knot values each constraint family needs (fixed for the whole solve).
+
+        A derivative that is continuous at every knot (the splines' velocity
+        and acceleration) has one value per knot, not one per side; the
+        positions at the path points are fixed (no timing moves them), so only
+        those at virtual knots and inside the segments count.
+        """
+        c = np.asarray(traj.c, dtype=float).reshape(traj.c.shape[:2] + (-1,))
+        x = np.asarray(traj.x, dtype=float)
+        h = np.diff(x)
+        tv = traj.virtual_times
+        free_knots = np.zeros(x.size, dtype=bool) if tv is None else np.isin(x, tv)
+        mid, half = 0.5 * (self.lo + self.hi), 0.5 * self.span
+        self.plan = [(0, mid, half, free_knots, False)]
+        for order, limit in self.rates.items():
+            p = local_derivative(c, order)
+            start, end = p[-1], evaluate_local(p, h[:, None])
+            scale = max(float(np.abs(p).max()), 1e-300)
+            continuous = bool(np.all(np.abs(end[:-1] - start[1:]) <= 1e-9 * scale))
+            self.plan.append((order, 0.0, limit, np.ones(x.size, dtype=bool), continuous))
+
     def _fractions_of(self, tv: np.ndarray, t: np.ndarray) -> np.ndarray:
         first, last = (0, 0) if self.n == 2 else (0, self.n - 2)
         return np.array([(tv[0] - t[first]) / (t[first + 1] - t[first]),
@@ -217,14 +251,20 @@ class _Problem:
             conditions[self.tv] = [t[0] + f[0] * h[0], t[-2] + f[1] * h[-1]]
         return self._call(t, conditions)
 
-    # -- the optimiser's constraints: one per segment, joint and candidate instant
-    def constraints(self, traj: Trajectory) -> np.ndarray:
-        c = np.asarray(traj.c, dtype=float)
-        h = np.diff(traj.x)
-        pos = _candidate_values(c, h, 0)
-        out = [((self.hi - pos) / self.span).ravel(), ((pos - self.lo) / self.span).ravel()]
-        for order, limit in self.rates.items():
-            out.append((1.0 - np.abs(_candidate_values(c, h, order)) / limit).ravel())
+    # -- the optimiser's constraints: one per knot or segment, joint and candidate instant
+    def constraints(self, h: np.ndarray, f: np.ndarray | None) -> np.ndarray:
+        """``1 - |value - centre| / half-width ≥ 0`` at every candidate instant.
+
+        For the rates the centre is 0 and the half-width the limit; for the
+        positions they are the middle and half of the joint's range (the kink
+        of the absolute value sits mid-range, far from where it could bind).
+        """
+        c, x = self._raw(h, f)
+        dx = np.diff(x)
+        out = []
+        for order, centre, half, knots, continuous in self.plan:
+            vals = _candidate_values(c, dx, order, knots, continuous)
+            out.append((1.0 - np.abs(vals - centre) / half).ravel())
         return np.concatenate(out)
 
     # -- exact checks
@@ -282,23 +322,32 @@ class _Problem:
         return _Outcome(high, traj)
 
 
-def _candidate_values(c: np.ndarray, h: np.ndarray, order: int) -> np.ndarray:
-    """Values of the ``order``-th derivative at each segment's candidate instants.
+def _candidate_values(c: np.ndarray, h: np.ndarray, order: int, knots: np.ndarray,
+                      continuous: bool) -> np.ndarray:
+    """Values of the ``order``-th derivative at the candidate instants, shape ``(-1, joints)``.
 
-    ``c`` has shape ``(degree + 1, segments, joints)``; the result has shape
-    ``(segments, candidates, joints)``: the two ends of each segment and the
-    real parts of the roots of the next derivative, clipped to the segment.
-    Unlike :func:`~.timing.peak_values` (which keeps the real roots inside
-    only), the candidates move continuously with the coefficients: what a
-    gradient-based optimiser needs.
+    ``c`` has shape ``(degree + 1, segments, joints)``.  The candidates are
+    the knots selected by ``knots`` (one value per knot when the derivative
+    is ``continuous`` there, else one per side) and, inside each segment,
+    the real parts of the roots of the next derivative clipped to the
+    segment.  Unlike :func:`~.timing.peak_values` (which keeps the real roots
+    inside only), every candidate then moves continuously with the
+    coefficients: what a gradient-based optimiser needs.
     """
     p = local_derivative(c, order)
-    dp = local_derivative(p, 1)
     segments, joints = c.shape[1], c.shape[2]
-    hh = np.broadcast_to(h[:, None], (segments, joints))
-    taus = [np.zeros((segments, joints)), hh]
+    start = p[-1]                                     # at τ = 0: knot k of segment k
+    end = evaluate_local(p, h[:, None])               # at τ = h: knot k + 1 of segment k
+    parts = []
+    if continuous:
+        at_knots = np.concatenate([start, end[-1:]])
+        parts.append(at_knots[knots])
+    else:
+        parts += [start[knots[:-1]], end[knots[1:]]]
+    dp = local_derivative(p, 1)
     d = dp.shape[0] - 1
     if p.shape[0] > 1 and d >= 1:
+        hh = np.broadcast_to(h[:, None], (segments, joints))
         with np.errstate(divide="ignore", invalid="ignore"):
             if d == 1:
                 roots = [-dp[1] / dp[0]]
@@ -315,9 +364,10 @@ def _candidate_values(c: np.ndarray, h: np.ndarray, order: int) -> np.ndarray:
                 ev = np.linalg.eigvals(comp).real.reshape(segments, joints, d)
                 ev = np.where((lead == 0)[..., None], 0.0, ev)
                 roots = [ev[..., k] for k in range(d)]
-        taus += [np.clip(np.nan_to_num(r, nan=0.0), 0.0, hh) for r in roots]
-    tau = np.stack(taus, axis=1)
-    return evaluate_local(p[:, :, None, :], tau)
+        for r in roots:
+            tau = np.clip(np.where(np.isfinite(r), r, 0.0), 0.0, hh)
+            parts.append(evaluate_local(p, tau))
+    return np.concatenate(parts) if parts else np.zeros((0, joints))
 
 
 # ----------------------------------------------------------------------------- public API
@@ -453,7 +503,7 @@ def _solve(prob: _Problem) -> Trajectory:
         key = x.tobytes()
         if key not in memo:
             memo.clear()
-            memo[key] = prob.constraints(prob.build(*split(x)))
+            memo[key] = prob.constraints(*split(x))
         return memo[key]
 
     def g_jac(x: np.ndarray) -> np.ndarray:
@@ -462,7 +512,7 @@ def _solve(prob: _Problem) -> Trajectory:
         for i in range(x.size):
             xi = x.copy()
             xi[i] += _STEP
-            jac[:, i] = (prob.constraints(prob.build(*split(xi))) - g0) / _STEP
+            jac[:, i] = (prob.constraints(*split(xi)) - g0) / _STEP
         return jac
 
     total0 = float(h0.sum())
