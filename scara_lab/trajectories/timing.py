@@ -201,14 +201,8 @@ def peak_values(traj: PPoly, per_segment: bool = False) -> dict[str, np.ndarray]
 
 
 def as_jerk_limits(jerk_limits: Any, name: str = "jerk_limits") -> np.ndarray:
-    """Jerk limits as 4 positive floats (a scalar applies to every joint), or a named ValueError."""
-    j = as_per_joint(name, jerk_limits, (4,))
-    bad = ~(j > 0)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise ValueError(f"`{name}` must be positive (one per joint: rad/s³, rad/s³, m/s³, "
-                         f"rad/s³), but `{name}[{i}]` is {j[i]:g}")
-    return j
+    """Jerk limits as 4 positive floats, rad/s³, rad/s³, m/s³, rad/s³ (a scalar applies to all)."""
+    return as_per_joint(name, jerk_limits, (4,), positive=True)
 
 
 def check_limits(traj: PPoly, robot: Scara | None = None, rtol: float = 1e-9,
