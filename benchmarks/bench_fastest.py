@@ -93,6 +93,8 @@ def run(quick: bool = False) -> list[Row]:
         v_t, a_t = overshoot(exact, robot)
         _, exact_spline, _ = toppra_timing(spline, robot, "ParametrizeSpline")
         v_s, a_s = overshoot(exact_spline, robot)
+        # toppra's own output stretched uniformly until it is within its limits.
+        feasible = d_toppra * max(1.0 + v_t, np.sqrt(1.0 + a_t), 1.0)
         ratio = ours.duration / d_toppra
         vs_toppra.append(ratio)
         rows.append(Row(
@@ -100,7 +102,8 @@ def run(quick: bool = False) -> list[Row]:
             ratio, f"<= {GOAL_TOPPRA:g}x", ratio <= GOAL_TOPPRA, ours.duration, d_toppra,
             f"ours: {len(bad)} violations, peak/limit - 1 = {max(v_ours, a_ours):+.1e}; "
             f"toppra overshoot (exact): const-accel output v {v_t:+.2%} a {a_t:+.2%}, "
-            f"spline output v {v_s:+.2%} a {a_s:+.2%}"))
+            f"spline output v {v_s:+.2%} a {a_s:+.2%}; against toppra stretched onto its "
+            f"limits ({feasible:.3f} s): {ours.duration / feasible:.3f}x"))
         uniform = sl.scale_to_limits(spline, robot)
         r = ours.duration / uniform.duration
         vs_uniform.append(r)

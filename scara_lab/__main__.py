@@ -196,8 +196,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         info = traj.parameters["fastest"]
         active = ", ".join(f"{a['joint']} {a['limit']} on segment {a['segment']}"
                            for a in info["active"])
-        print(f"fastest timing: {traj.duration:.3f} s against {info['uniform_duration']:.3f} s "
-              f"for uniform scaling; limits reached: {active}")
+        uniform = info["uniform_duration"]
+        against = ("uniform scaling cannot meet the limits" if uniform is None
+                   else f"against {uniform:.3f} s for uniform scaling")
+        print(f"fastest timing: {traj.duration:.3f} s {against}; limits reached: {active}")
         if info["virtual_fractions"] is not None:
             fa, fb = info["virtual_fractions"]
             print(f"virtual points at {fa:.3f} of the first and {fb:.3f} of the last interval")

@@ -258,13 +258,28 @@ def test_position_limit_reached_between_points_is_reported():
     low = [s for s, j, what in act if what == "position"]
     assert low and all(j == 2 for s, j, what in act if what == "position")
     peaks = sl.peak_values(traj, per_segment=True)
-    np.testing.assert_allclose(peaks["position_min"][low, 2], 0.0, atol=1e-9)
+    np.testing.assert_allclose(peaks["position_min"][low, 2], 0.0, atol=1e-8)
     assert {"segment": low[0], "joint": "d3", "limit": "position"} in \
         traj.parameters["fastest"]["active"]
     # Without the stroke's end the same path is faster and dips below it.
     loose = sl.Scara(joint_limits=[[-2.5, 2.5], [-2.6, 2.6], [-1.0, 1.0], [-6.0, 6.0]])
     free = fastest_timing(np.arange(5.0), q, loose)
     assert free.duration < traj.duration and sl.peak_values(free)["position_min"][2] < -1e-4
+
+
+def test_a_guess_that_leaves_the_joint_limits_is_still_retimed():
+    # The quill dips 1 m below its stroke between two low points held 2.8 s apart: no uniform
+    # scale fixes positions, but other times do.
+    q = np.zeros((4, 4))
+    q[:, 0] = [0.0, 0.3, 0.6, 0.9]
+    q[:, 2] = [0.15, 0.002, 0.002, 0.15]
+    t = np.array([0.0, 0.2, 3.0, 3.2])
+    guess = sl.virtual_point_spline(t, q)
+    assert any(v.quantity == "position" for v in sl.check_limits(guess, ROBOT))
+    traj = fastest_timing(t, q, ROBOT)
+    assert_exactly_within(traj)
+    assert traj.parameters["fastest"]["uniform_duration"] is None
+    np.testing.assert_allclose(traj(point_times(traj)), q, atol=1e-12)
 
 
 def test_deterministic():

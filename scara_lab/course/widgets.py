@@ -742,9 +742,11 @@ class TeachInApp(_App):
             return None
         info = fast.parameters["fastest"]
         segments = len({a["segment"] for a in info["active"]})
-        self._set_status(f"fastest timing: {fast.duration:.3f} s (uniform scaling: "
-                         f"{info['uniform_duration']:.3f} s); a limit is reached on {segments} "
-                         f"of {fast.c.shape[1]} segments")
+        uniform = info["uniform_duration"]
+        against = ("uniform scaling cannot meet the limits" if uniform is None
+                   else f"uniform scaling: {uniform:.3f} s")
+        self._set_status(f"fastest timing: {fast.duration:.3f} s ({against}); a limit is reached "
+                         f"on {segments} of {fast.c.shape[1]} segments")
         self._refresh()
         return fast.duration
 

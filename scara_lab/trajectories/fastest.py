@@ -35,10 +35,15 @@ Constraints
     continuously with the lengths and every constraint stays a necessary
     condition; together they are exactly the peak.
 Solver
-    scipy's SLSQP from the uniformly scaled start (feasible), with the
-    Jacobian of the constraints by forward differences (the method is a
-    black box: any registered method works) and the objective's gradient
-    exact.  Deterministic.
+    scipy's SLSQP from the uniformly scaled start (feasible unless the guess's
+    spline leaves the joint limits, which no scale fixes), with the Jacobian
+    of the constraints by forward differences (the method is a black box: any
+    registered method works) and the objective's gradient exact; positions
+    keep 10⁻⁸ of the half-range inside the joint limits, so that the
+    solver's tolerance cannot leave them outside.  When the guess leads to
+    no feasible point, SLSQP starts again from intervals in proportion to
+    each segment's shortest trapezoidal move, then from equal intervals.
+    Deterministic.
 Exactness
     The optimiser meets its constraints only to its tolerance.  The result
     is therefore rebuilt once more with all lengths stretched by one factor
@@ -96,6 +101,7 @@ from .._validate import (as_bool, as_choice, as_finite_array, as_path_values, as
 from ..robot.scara import JOINT_NAMES, Scara, as_robot
 from . import methods
 from .methods import Method
+from .point_to_point import minimum_time
 from .timing import as_jerk_limits, peak_values
 from .trajectory import Trajectory, check_trajectory, evaluate_local, local_derivative
 
@@ -112,6 +118,8 @@ ACTIVE_RTOL = 1e-6
 
 #: Relative margin below each rate limit that the final exact step aims for.
 _MARGIN = 2e-12
+#: Fraction of a joint's half-range that the solver keeps positions inside their limits.
+_POSITION_MARGIN = 1e-8
 #: Bounds of the log-lengths: each interval from 1/8000 to 8000 times its start.
 _LOG_BOUND = 9.0
 #: Forward-difference step of the constraint Jacobian (log-lengths and fractions).
@@ -191,6 +199,9 @@ class _Problem:
             if tv is None:
                 raise ValueError(f"the {m.name!r} method did not report its `{self.tv}`")
             self.fractions = self._fractions_of(np.asarray(tv, dtype=float), t)
+        #: The fractions of the method's default virtual points (a neutral restart).
+        self.default_fractions = None if self.tv is None else (
+            (1 / 3, 2 / 3) if self.n == 2 else (0.5, 0.5))
         self.free_virtual = free_virtual and self.tv is not None
         #: For two points both virtual points share the interval: the least gap between them.
         self.gap = min(bounds[0], 0.5 * (bounds[1] - bounds[0]))
@@ -264,7 +275,10 @@ class _Problem:
         out = []
         for order, centre, half, knots, continuous in self.plan:
             vals = _candidate_values(c, dx, order, knots, continuous)
-            out.append((1.0 - np.abs(vals - centre) / half).ravel())
+            # Positions keep a sliver inside the joint range: no time scale fixes them
+            # afterwards, so the solver's tolerance must not put them outside.
+            margin = _POSITION_MARGIN if order == 0 else 0.0
+            out.append((1.0 - margin - np.abs(vals - centre) / half).ravel())
         return np.concatenate(out)
 
     # -- exact checks
@@ -412,8 +426,9 @@ def fastest_timing(t: Any, q: Any, robot: Scara | None = None, method: str = "vi
         peak is within 1e-11 of its limit, never above).  ``parameters`` holds
         the method's conditions and ``"fastest"``: ``active`` (a list of
         ``{"segment", "joint", "limit"}``, :func:`active_limits`),
-        ``uniform_duration`` (what :func:`scale_to_limits
-        <scara_lab.scale_to_limits>` gives from ``t``), ``converged``,
+        ``uniform_duration`` (the guess ``t`` stretched or squeezed by one
+        factor onto the limits; None when no such factor meets them, e.g. a
+        spline that leaves the joint limits at those times), ``converged``,
         ``message``, ``iterations``, ``jerk_limits`` and, for a method with
         virtual points, ``virtual_fractions``.
 
@@ -487,15 +502,61 @@ def _check_imposed(m: Method, given: dict[str, Any], n: int,
 
 
 def _solve(prob: _Problem) -> Trajectory:
-    n = prob.n
+    """SLSQP from the guess; from two neutral guesses too when the guess leads nowhere feasible."""
     start = prob.fit(prob.h_guess, prob.fractions)
-    h0 = start.scale * prob.h_guess
+    res, h, f, best = _optimise(prob, start.scale * prob.h_guess, prob.fractions)
+    if best.trajectory is None and start.trajectory is None:
+        # The guess's spline leaves the joint limits (no uniform scale helps) and the solver
+        # did not find its way back: start again from intervals in proportion to each
+        # segment's own shortest move (synchronised trapezoids), then from equal intervals.
+        rest = minimum_time(np.diff(prob.q, axis=0), prob.robot.velocity_limits,
+                            prob.robot.acceleration_limits).max(axis=1)
+        for guess in (np.maximum(rest, 1e-3 * max(rest.max(), 1e-9)),
+                      np.full(prob.n - 1, prob.h_guess.mean())):
+            fractions = None if prob.fractions is None else np.array(prob.default_fractions)
+            scale = prob.fit(guess, fractions).scale
+            res, h, f, best = _optimise(prob, scale * guess, fractions)
+            if best.trajectory is not None:
+                break
+    chosen, fractions = best, f
+    if best.trajectory is None or (start.trajectory is not None
+                                   and start.trajectory.duration <= best.trajectory.duration):
+        chosen, fractions = start, prob.fractions
+    if chosen.trajectory is None:
+        raise FastestTimingError(_no_timing_message(prob, h, f))
+    if not res.success:
+        warnings.warn(f"fastest_timing: the solver stopped early ({res.message}); the result "
+                      f"is within the limits but may not be the shortest", RuntimeWarning,
+                      stacklevel=3)
+    traj = chosen.trajectory
+    info = {
+        "solver": "SLSQP",
+        "converged": bool(res.success),
+        "message": str(res.message),
+        "iterations": int(res.nit),
+        "uniform_duration": (None if start.trajectory is None
+                             else float(start.trajectory.duration)),
+        "jerk_limits": None if 3 not in prob.rates else prob.rates[3].tolist(),
+        "virtual_fractions": None if fractions is None else [float(v) for v in fractions],
+        "active": [{"segment": s, "joint": JOINT_NAMES[j], "limit": k}
+                   for s, j, k in active_limits(traj, prob.robot, prob.rates.get(3))],
+    }
+    return Trajectory(traj.c, traj.x, traj.method, {**traj.parameters, "fastest": info})
+
+
+def _optimise(prob: _Problem, h0: np.ndarray, f0: np.ndarray | None):
+    """SLSQP from lengths ``h0`` (and fractions ``f0``), then the exact stretch of its answer.
+
+    Returns the solver's result, its lengths and fractions, and the exact
+    outcome (``trajectory`` None when no stretch of them meets the limits).
+    """
+    n = prob.n
     free = prob.free_virtual
     nv = n - 1 + (2 if free else 0)
 
     def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         h = h0 * np.exp(x[:n - 1])
-        return h, (x[n - 1:] if free else prob.fractions)
+        return h, (x[n - 1:] if free else f0)
 
     memo: dict[bytes, np.ndarray] = {}
 
@@ -527,7 +588,7 @@ def _solve(prob: _Problem) -> Trajectory:
     bounds = [(-_LOG_BOUND, _LOG_BOUND)] * (n - 1)
     cons = [{"type": "ineq", "fun": g, "jac": g_jac}]
     if free:
-        x0[n - 1:] = prob.fractions
+        x0[n - 1:] = f0
         bounds += [prob.bounds] * 2
         if n == 2:        # both virtual points in the one interval, in order
             gap = prob.gap
@@ -537,32 +598,13 @@ def _solve(prob: _Problem) -> Trajectory:
                          "jac": lambda x: row[None, :]})
     res = minimize(objective, x0, jac=True, method="SLSQP", bounds=bounds, constraints=cons,
                    options={"maxiter": 300, "ftol": 1e-10})
-    h, f = split(np.asarray(res.x, dtype=float))
-    best = prob.fit(h, f)
-    chosen, fractions = best, f
-    if best.trajectory is None or (start.trajectory is not None
-                                   and start.trajectory.duration <= best.trajectory.duration):
-        chosen, fractions = start, prob.fractions
-    if chosen.trajectory is None:
-        raise FastestTimingError(_no_timing_message(prob, h, f))
-    if not res.success:
-        warnings.warn(f"fastest_timing: the solver stopped early ({res.message}); the result "
-                      f"is within the limits but may not be the shortest", RuntimeWarning,
-                      stacklevel=3)
-    traj = chosen.trajectory
-    info = {
-        "solver": "SLSQP",
-        "converged": bool(res.success),
-        "message": str(res.message),
-        "iterations": int(res.nit),
-        "uniform_duration": (None if start.trajectory is None
-                             else float(start.trajectory.duration)),
-        "jerk_limits": None if 3 not in prob.rates else prob.rates[3].tolist(),
-        "virtual_fractions": None if fractions is None else [float(v) for v in fractions],
-        "active": [{"segment": s, "joint": JOINT_NAMES[j], "limit": k}
-                   for s, j, k in active_limits(traj, prob.robot, prob.rates.get(3))],
-    }
-    return Trajectory(traj.c, traj.x, traj.method, {**traj.parameters, "fastest": info})
+    x = np.asarray(res.x, dtype=float)
+    h, f = split(x if np.all(np.isfinite(x)) else x0)
+    try:
+        best = prob.fit(h, f)
+    except (ValueError, np.linalg.LinAlgError):     # a degenerate end point: keep the start
+        best = _Outcome(np.nan, None)
+    return res, h, f, best
 
 
 def _no_timing_message(prob: _Problem, h: np.ndarray, f: np.ndarray | None) -> str:
