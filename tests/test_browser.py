@@ -157,6 +157,16 @@ def test_comparison_slider_changes_readouts_and_curves(page, lab_server):
         assert page.locator(".scara-compare-status").inner_text().strip() == ""
         # The curves were redrawn.
         bs.wait_canvas_changed(page, canvas, curves_before)
+        # The minimum-time version: both splines with the times that take the least time.
+        duration = page.locator(".scara-readout-virtual-duration")
+        duration_before = duration.inner_text().strip()
+        curves_before = bs.wait_canvas_drawn(page, canvas)
+        page.locator(".scara-compare-fastest").click()
+        duration_after = bs.wait_text_changed(duration, duration_before)
+        assert "(minimum time)" in duration_after, duration_after
+        assert _number(duration_after) < 0.8 * _number(duration_before)
+        assert page.locator(".scara-compare-status.scara-status-error").count() == 0
+        bs.wait_canvas_changed(page, canvas, curves_before)
         bs.save_screenshot(page, "05_natural_vs_virtual", element=app)
 
 
@@ -227,4 +237,14 @@ def test_teach_in_click_adds_point_and_recomputes(page, lab_server):
         assert page.locator(".scara-teach-status.scara-status-error").count() == 0
         bs.wait_canvas_changed(page, workspace, workspace_before)
         bs.wait_canvas_changed(page, profiles, profiles_before)
+
+        # "fastest timing": every interval its own length, the least time within the limits.
+        duration_clicked = _number(duration.inner_text())
+        revision_before = revision.inner_text().strip()
+        page.locator(".scara-teach-fastest").click()
+        bs.wait_text_changed(revision, revision_before)
+        assert "fastest timing:" in status.inner_text(), status.inner_text()
+        assert _number(duration.inner_text()) < 0.8 * duration_clicked
+        assert page.locator(".scara-teach-status.scara-status-error").count() == 0
+        assert "no limit exceeded" in page.locator(".scara-teach-violations").inner_text()
         bs.save_screenshot(page, "06_teach_in", element=app)

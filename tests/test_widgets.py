@@ -65,7 +65,7 @@ def test_compare_css_classes(compare):
     expected |= {f"scara-compare-slider-{k}{i}" for k in "tq" for i in range(6)}
     expected |= {f"scara-compare-slider-{k}" for k in ("v0", "vf", "a0", "af")}
     expected |= {f"scara-readout-{m}-{k}" for m in ("natural", "virtual")
-                 for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations")}
+                 for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations", "duration")}
     assert expected <= names
 
 
@@ -153,6 +153,8 @@ def test_compare_minimum_time_toggle(compare):
     assert r.fastest == ("natural", "virtual") and compare.model.fastest
     assert r.readouts["virtual"].duration < 0.7 * before
     assert "minimum-time version of natural, virtual" in compare.status_text
+    assert compare.readout_text("virtual", "duration") == \
+        f"{r.readouts['virtual'].duration:.3f} s (minimum time)"
     # The plot shows the new times: the path points sit at them.
     for name in ("natural", "virtual"):
         np.testing.assert_array_equal(compare.plot.points[name].get_xdata(), r.point_times[name])

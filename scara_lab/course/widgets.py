@@ -34,7 +34,7 @@ Every widget carries a class that starts with ``scara-``.
                                     ``key`` in v0, vf, a0, af (the joint's end
                                     velocities / accelerations), peak-v, peak-a
                                     (this joint's peak |q̇|, |q̈|), violations
-                                    (all joints; starts with the count)
+                                    (all joints; starts with the count), duration
 ``scara-readout``                   on every readout above
 ``scara-compare-fastest``           ToggleButton "minimum-time version": each
                                     method that can be retimed is shown with
@@ -328,7 +328,7 @@ class ComparisonApp(_App):
         rows = [("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
                 ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
                 ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
-                ("violations", "limits exceeded (all joints)")]
+                ("violations", "limits exceeded (all joints)"), ("duration", "duration")]
         cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
         for name in names:
             m = registry.get(name)
@@ -507,6 +507,8 @@ class ComparisonApp(_App):
             _set_html(self.readouts[(method, "peak-a")],
                       _flag(f"{pa:.3f} {u}/s² (limit {alim:g})", pa > alim * (1 + 1e-9)))
             _set_html(self.readouts[(method, "violations")], _violations_html(r.violations))
+            fast = " (minimum time)" if method in result.fastest else ""
+            _set_html(self.readouts[(method, "duration")], f"{r.duration:.3f} s{fast}")
         _set_html(self.revision, f"update #{result.revision}")
         self._redraw(draw)
 
