@@ -13,7 +13,8 @@ needs only numpy, scipy, sympy and tftpy.
 import sys
 
 from .course.compare import ComparisonModel
-from .robot_side.controller import PDGains, RobotController, RunRecord, default_gains, execute
+from .robot_side.controller import (PDGains, RobotController, RunRecord, RunRefusedError,
+                                    default_gains, execute)
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
 from .controller_files.files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
@@ -21,12 +22,13 @@ from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .trajectories import methods
 from .trajectories import (FastestTimingError, LimitViolation, Trajectory, best_virtual_points,
-                           check_limits, default_virtual_times, fastest_timing, minimum_time,
-                           natural_spline, peak_values, plan_trajectory, sample,
+                           check_limits, default_virtual_times, fastest_timing, hermite_spline,
+                           heuristic_velocities, minimum_time, natural_spline, parabolic_blends,
+                           peak_values, plan_trajectory, quintic_spline, sample,
                            scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
                            virtual_point_spline)
 from .course.teach import TeachInModel
-from .robot_side.transfer import TransferError, fetch, serve
+from .robot_side.transfer import TftpServerError, TransferError, fetch, serve
 
 __version__ = "0.1.0"
 
@@ -46,6 +48,10 @@ __all__ = [
     "natural_spline",
     "virtual_point_spline",
     "default_virtual_times",
+    "hermite_spline",
+    "heuristic_velocities",
+    "quintic_spline",
+    "parabolic_blends",
     "trapezoidal",
     "minimum_time",
     "sample",
@@ -64,11 +70,13 @@ __all__ = [
     "execute",
     "RobotController",
     "RunRecord",
+    "RunRefusedError",
     "PDGains",
     "default_gains",
     "serve",
     "fetch",
     "TransferError",
+    "TftpServerError",
     "ControllerFileError",
     "ReferenceData",
     "write_reference_file",
