@@ -281,3 +281,16 @@ def test_parabolic_blends_in_the_comparison_take_no_end_conditions():
     assert r.virtual_method is None
     m.set_methods(("quintic", "parabolic_blends"))
     assert m.result.methods == ("quintic", "parabolic_blends")
+
+
+def test_minimum_time_version_of_the_per_point_methods():
+    m = ComparisonModel(methods=("virtual", "quintic", "parabolic_blends"), fastest=True)
+    r = m.result
+    assert r.fastest == ("virtual", "quintic")                 # the blends time themselves
+    for name in ("virtual", "quintic"):
+        assert r.readouts[name].feasible
+        np.testing.assert_allclose(r.trajectories[name](r.point_times[name])[:, m.joint],
+                                   r.q_points, atol=1e-10)
+    r = m.set_end_conditions(v0=0.4, a0=1.0)
+    ro = r.readouts["quintic"]
+    assert (ro.v_start, ro.a_start) == pytest.approx((0.4, 1.0), abs=1e-9) and ro.feasible

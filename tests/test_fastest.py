@@ -312,9 +312,50 @@ def test_works_for_a_method_registered_at_run_time():
         methods.unregister("clamped-fastest")
 
 
+PER_POINT = ("hermite", "heuristic", "quintic")
+
+
+def test_every_spline_method_of_the_registry_can_be_retimed():
+    assert set(fastest.retimable_methods()) >= {"natural", "virtual", *PER_POINT}
+    assert {"trapezoidal", "parabolic_blends"}.isdisjoint(fastest.retimable_methods())
+
+
+@pytest.mark.parametrize("method", PER_POINT)
+def test_per_point_methods_are_exactly_within_the_limits(method):
+    for t, q in ((T_FAST, Q), random_path(8, 1)):
+        traj = fastest_timing(t, q, ROBOT, method=method)
+        assert traj.method == method and traj.degree == (5 if method == "quintic" else 3)
+        assert_exactly_within(traj)
+        np.testing.assert_allclose(traj(traj.x), q, atol=1e-12)        # through every point
+        np.testing.assert_allclose(traj(traj.x[[0, -1]], 1), 0.0, atol=1e-10)   # at rest
+        guess = methods.get(method)(t, q)
+        assert traj.duration <= sl.scale_to_limits(guess, ROBOT).duration
+
+
+def test_imposed_velocities_and_accelerations_at_the_points_are_kept():
+    qd = np.full_like(Q, np.nan)
+    qd[[0, -1]] = 0.0
+    qd[2] = [0.5, -0.3, 0.05, 0.4]
+    qdd = np.full_like(Q, np.nan)
+    qdd[2] = [1.0, -2.0, 0.1, 3.0]
+    hermite = fastest_timing(T_FAST, Q, ROBOT, method="hermite", qd=qd)
+    quintic = fastest_timing(T_FAST, Q, ROBOT, method="quintic", qd=qd, qdd=qdd)
+    for traj in (hermite, quintic):
+        assert_exactly_within(traj)
+        np.testing.assert_allclose(traj(traj.x[2], 1), qd[2], atol=1e-10)
+    np.testing.assert_allclose(quintic(quintic.x[2], 2), qdd[2], atol=1e-9)
+    # An imposed velocity beyond a limit is refused by name, with the point.
+    qd[3] = [0.0, 5.5, 0.0, 0.0]
+    with pytest.raises(FastestTimingError, match=r"`qd\[3, 1\]` = 5.5 is not below theta2's "
+                                                 r"velocity limit 5"):
+        fastest_timing(T_FAST, Q, ROBOT, method="hermite", qd=qd)
+
+
 def test_methods_it_does_not_apply_to_are_refused_by_name():
     with pytest.raises(ValueError, match="'trapezoidal' method.*times itself from the robot"):
         fastest_timing(T_FAST, Q, ROBOT, method="trapezoidal")
+    with pytest.raises(ValueError, match="'parabolic_blends' method.*times itself from the robot"):
+        fastest_timing(T_FAST, Q, ROBOT, method="parabolic_blends")
     near = dataclasses.replace(methods.get("natural"), name="near-points", interpolates=False)
     told = dataclasses.replace(methods.get("natural"), name="told-not", retimable=False)
     methods.register(near)

@@ -418,3 +418,13 @@ def test_every_new_method_runs_the_teach_in(model, method):
 
 def methods_interpolate(name):
     return sl.methods.get(name).interpolates
+
+
+def test_fastest_timing_keeps_an_imposed_velocity():
+    m = TeachInModel(method="hermite")
+    m.set_velocity(2, [0.05, 0.02, 0.0, 0.1])          # the tool's velocity at point 2
+    qd = m.result.trajectory(m.t[2], 1)
+    fast = m.fastest_timing()
+    assert m.result.feasible and fast.method == "hermite"
+    np.testing.assert_allclose(m.result.trajectory(m.t[2], 1), qd, atol=1e-9)
+    assert m.result.duration < 3.0

@@ -479,6 +479,15 @@ class TeachInModel:
             The method cannot be retimed (e.g. the trapezoidal moves), or no
             timing meets the limits (a :class:`~scara_lab.FastestTimingError`);
             nothing changes then.
+
+        Notes
+        -----
+        Imposed tool velocities and accelerations are kept as the joint
+        rates they are at the start.  A tool acceleration imposed where the
+        velocity is computed converts with that velocity
+        (``q̈ = J⁻¹ (ẍ − J̇ q̇)``), which changes with the times: the model
+        recomputes it after the new times, so its limits are checked again
+        (:attr:`result` ``.violations``).
         """
         r = self._result
         # The same conditions (imposed rates, the virtual points as the starting guess).
