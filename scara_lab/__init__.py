@@ -21,9 +21,10 @@ from .controller_files import (ControllerFileError, ReferenceData, read_coeffici
 from .robot.path import PathPoints, example_path, joint_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .trajectories import methods
-from .trajectories import (LimitViolation, Trajectory, check_limits, default_virtual_times,
-                           hermite_spline, heuristic_velocities, minimum_time, natural_spline,
-                           parabolic_blends, peak_values, plan_trajectory, quintic_spline, sample,
+from .trajectories import (FastestTimingError, LimitViolation, Trajectory, best_virtual_points,
+                           check_limits, default_virtual_times, fastest_timing, hermite_spline,
+                           heuristic_velocities, minimum_time, natural_spline, parabolic_blends,
+                           peak_values, plan_trajectory, quintic_spline, sample,
                            scale_to_limits, time_scaled, trapezoidal, trapezoidal_path,
                            virtual_point_spline)
 from .course.teach import TeachInModel
@@ -57,6 +58,9 @@ __all__ = [
     "check_limits",
     "scale_to_limits",
     "time_scaled",
+    "fastest_timing",
+    "best_virtual_points",
+    "FastestTimingError",
     "peak_values",
     "LimitViolation",
     "ComparisonModel",

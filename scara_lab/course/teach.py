@@ -32,17 +32,21 @@ from typing import Any
 import numpy as np
 
 from .._validate import as_choice, as_finite_array, as_index, as_instance, as_scalar
-from .compare import check_samples
+from .compare import _virtual_times, check_samples
 from ..robot.path import PathPoints, example_path, joint_conditions, joint_path
 from ..robot.scara import Elbow, Scara, as_robot
 from ..trajectories import Trajectory, methods
 from ..trajectories.plan import honoured_points, point_conditions
+from ..trajectories.fastest import fastest_timing
 from ..trajectories.timing import LimitViolation, check_limits, peak_values
 
 __all__ = ["TeachInModel", "TeachResult"]
 
 #: Samples of the plotted profiles and Cartesian path.
 DEFAULT_SAMPLES = 241
+
+#: ``_commit``'s default: keep the virtual points' fractions as they are.
+_KEEP = object()
 
 
 @dataclass(frozen=True)
@@ -165,8 +169,9 @@ class TeachInModel:
                                     for v in (points.velocities, points.accelerations))
         self._t, self._poses = self._initial[0].copy(), self._initial[1].copy()
         self._vel, self._acc = (v.copy() for v in self._initial_rates)
+        self._fractions: tuple[float, float] | None = None
         self._result = self._compute(self._t, self._poses, self._method, self._elbow,
-                                     self._vel, self._acc)
+                                     self._vel, self._acc, None)
 
     # ------------------------------------------------------------------ state
     @property
@@ -198,6 +203,16 @@ class TeachInModel:
     def selected(self) -> int | None:
         """The selected point (the one the time/orientation widgets edit), or None."""
         return self._selected
+
+    @property
+    def virtual_fractions(self) -> tuple[float, float] | None:
+        """Where the virtual points sit, as fractions of the first and last intervals.
+
+        None (the method's default: the midpoints) until :meth:`fastest_timing`
+        chose them; kept through later edits (the points follow their
+        intervals), back to None on :meth:`reset`.
+        """
+        return self._fractions
 
     @property
     def result(self) -> TeachResult:
@@ -436,10 +451,59 @@ class TeachInModel:
                          acc=self._acc / (s * s))
         return s
 
+    def fastest_timing(self, jerk_limits: Any = None) -> Trajectory:
+        """Choose the times (and the virtual points) that take the least time within the limits.
+
+        The points keep their order and places; :func:`scara_lab.fastest_timing`
+        chooses every interval and, for a method with virtual points, where
+        they sit (kept as :attr:`virtual_fractions`).  Unlike
+        :meth:`fit_times_to_limits`, which stretches all intervals by one
+        factor, each interval gets its own length, so that some limit is
+        reached on most segments.
+
+        Parameters
+        ----------
+        jerk_limits : float or array_like, shape (4,), optional
+            Largest ``|q⃛|`` per joint.
+
+        Returns
+        -------
+        Trajectory
+            What :func:`scara_lab.fastest_timing` made: its
+            ``parameters["fastest"]`` says which limit is reached on which
+            segment and what uniform scaling would have taken.
+
+        Raises
+        ------
+        ValueError
+            The method cannot be retimed (e.g. the trapezoidal moves), or no
+            timing meets the limits (a :class:`~scara_lab.FastestTimingError`);
+            nothing changes then.
+
+        Notes
+        -----
+        Imposed tool velocities and accelerations are kept as the joint
+        rates they are at the start.  A tool acceleration imposed where the
+        velocity is computed converts with that velocity
+        (``q̈ = J⁻¹ (ẍ − J̇ q̇)``), which changes with the times: the model
+        recomputes it after the new times, so its limits are checked again
+        (:attr:`result` ``.violations``).
+        """
+        r = self._result
+        # The same conditions (imposed rates, the virtual points as the starting guess).
+        fast = fastest_timing(r.t, r.q, self.robot, self._method, jerk_limits, **r.conditions)
+        tv = fast.virtual_times
+        times = fast.x if tv is None else fast.x[~np.isin(fast.x, tv)]
+        fractions = fast.parameters["fastest"]["virtual_fractions"]
+        self._commit(times.copy(), self._poses,
+                     fractions=None if fractions is None else tuple(fractions))
+        return fast
+
     def reset(self) -> None:
-        """Back to the starting points (method and elbow kept)."""
+        """Back to the starting points (method and elbow kept, virtual points at their default)."""
         self._commit(self._initial[0].copy(), self._initial[1].copy(),
-                     vel=self._initial_rates[0].copy(), acc=self._initial_rates[1].copy())
+                     vel=self._initial_rates[0].copy(), acc=self._initial_rates[1].copy(),
+                     fractions=None)
         self._selected = None
 
     # ------------------------------------------------------------------ hit tests
@@ -481,29 +545,44 @@ class TeachInModel:
 
     def _commit(self, t: np.ndarray, poses: np.ndarray, method: str | None = None,
                 elbow: str | None = None, vel: np.ndarray | None = None,
-                acc: np.ndarray | None = None) -> None:
+                acc: np.ndarray | None = None, fractions: Any = _KEEP) -> None:
         method = self._method if method is None else method
         elbow = self._elbow if elbow is None else elbow
         vel = self._vel if vel is None else vel
         acc = self._acc if acc is None else acc
-        result = self._compute(t, poses, method, elbow, vel, acc)   # raises before any change
+        fractions = self._fractions if fractions is _KEEP else fractions
+        # Raises before anything changes.
+        result = self._compute(t, poses, method, elbow, vel, acc, fractions)
         self._t, self._poses = result.t, result.poses
         self._vel, self._acc = vel.copy(), acc.copy()
-        self._method, self._elbow = method, elbow
+        self._method, self._elbow, self._fractions = method, elbow, fractions
         self._result = result
 
-    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str,
-                 vel: np.ndarray, acc: np.ndarray) -> TeachResult:
-        # Section 3: Cartesian points -> inverse kinematics -> joint path ...
-        q = joint_path(t, poses, self.robot, elbow)
-        # ... the imposed tool rates the method takes, in joint space (J⁻¹) ...
+    def _conditions(self, t: np.ndarray, poses: np.ndarray, q: np.ndarray, method: str,
+                    vel: np.ndarray, acc: np.ndarray,
+                    fractions: tuple[float, float] | None) -> dict[str, Any]:
+        """The method's conditions: the imposed tool rates it takes, in joint space (J⁻¹),
+        and the virtual points where fastest_timing put them (while they fit: for two
+        points both share one interval, in order)."""
         n = t.size
         used = [np.where(honoured_points(method, k, n)[:, None], v, np.nan)
                 for k, v in (("velocity", vel), ("acceleration", acc))]
         pts = PathPoints(t, poses, *used)
         qd, qdd = joint_conditions(pts, q, self.robot)
         conditions = point_conditions(method, qd, qdd)
-        # ... -> the chosen interpolation (section 2 and its alternatives).
+        if (fractions is not None and methods.get(method).accepts("t_virtual")
+                and (n > 2 or fractions[0] < fractions[1])):
+            conditions["t_virtual"] = _virtual_times(t, fractions)
+        return conditions
+
+    def _compute(self, t: np.ndarray, poses: np.ndarray, method: str, elbow: str,
+                 vel: np.ndarray, acc: np.ndarray,
+                 fractions: tuple[float, float] | None) -> TeachResult:
+        # Section 3: Cartesian points -> inverse kinematics -> joint path ...
+        q = joint_path(t, poses, self.robot, elbow)
+        pts = PathPoints(t, poses)
+        # ... -> the chosen interpolation (section 2 and its alternatives), with its conditions.
+        conditions = self._conditions(t, poses, q, method, vel, acc, fractions)
         traj = methods.get(method)(pts.t, q, robot=self.robot, **conditions)
         grid = np.linspace(traj.x[0], traj.x[-1], self.samples)
         qs, qds, qdds = traj(grid), traj(grid, 1), traj(grid, 2)

@@ -164,13 +164,25 @@ class Trajectory(PPoly):
 
 
 def check_trajectory(traj: Any, name: str = "traj", *, joints: int | None = None,
-                     max_degree: int = MAX_DEGREE) -> PPoly:
+                     max_degree: int | None = MAX_DEGREE) -> PPoly:
     """``traj`` itself, after checking that the course can use it.
 
     :func:`scara_lab._validate.as_trajectory` with the course's highest degree
     (:data:`MAX_DEGREE`) as the default bound; breakpoints may repeat (a
     segment of no duration, e.g. scipy's splines with repeated knots, or a
     null move) but not decrease.
+
+    Parameters
+    ----------
+    traj : PPoly
+        A trajectory (any :class:`~scipy.interpolate.PPoly`).
+    name : str
+        The argument's name in messages.
+    joints : int, optional
+        The number of joints required (4 for the SCARA).
+    max_degree : int or None
+        The highest degree accepted (None: any, for computations such as
+        exact peaks that work for every degree).
 
     Raises
     ------
