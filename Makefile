@@ -7,7 +7,7 @@ PYTEST := $(PY) -m pytest -p no:cacheprovider
 NBVAL  := --nbval-lax --nbval-current-env --nbval-cell-timeout=120
 export MPLBACKEND ?= Agg
 
-.PHONY: lab test test-unit test-notebooks test-browser bench chromium venv clean
+.PHONY: lab test test-unit test-notebooks test-browser test-book book figures bench chromium venv clean
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -46,6 +46,19 @@ test-notebooks: $(STAMP)
 
 test-browser: $(STAMP) chromium
 	$(PYTEST) tests -m browser
+
+## make book: the course as a static website in build/book/ (every notebook executed; MathJax
+## from its pinned npm package, fetched once into build/vendor/). Open build/book/index.html.
+book: $(STAMP)
+	$(PY) book/build_book.py
+
+## the built website in headless Chromium, served on 127.0.0.1 (tests/test_book.py)
+test-book: book chromium
+	$(PYTEST) tests/test_book.py
+
+## make figures: the key figures as PNG and SVG for slides, in build/figures/
+figures: $(STAMP)
+	$(PY) book/figures.py --out build/figures
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --markdown docs/benchmarks.md

@@ -12,6 +12,14 @@ an :class:`ipywidgets.Output` in place of the canvas.
 Display an app with ``display(app)`` or by ending a cell with it (``app.widget``
 is the root box).  Indices of points are 0-based, as in the error messages.
 
+In the course's website (``make book``) a notebook runs without a widget
+frontend, so an app displayed there shows a static picture instead: a line
+saying how to run it live, its figures drawn from its GUI-free model
+(:meth:`ComparisonApp.static_figures`, :meth:`TeachInApp.static_figures`) as
+PNG images, and its readouts.  The build says so by setting
+``SCARA_LAB_BOOK=1`` (:data:`BOOK_ENV`, :func:`static_mode`); the notebooks
+themselves do not change.
+
 CSS classes (for browser tests)
 -------------------------------
 Every widget carries a class that starts with ``scara-``.
@@ -90,6 +98,8 @@ message in the status, never an exception.
 from __future__ import annotations
 
 import html
+import io
+import os
 import re
 import time
 from functools import partial
@@ -100,16 +110,33 @@ import ipywidgets as w
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import to_hex
+from matplotlib.figure import Figure
 
 from ..trajectories import methods as registry
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints
 from .plots import (METHOD_COLORS, ComparisonPlot, ProfilesPlot, WorkspacePlot, _comparison_axes,
-                    _profile_axes, _workspace_axes)
+                    _profile_axes, _workspace_axes, comparison_figure, figure2, figure3)
 from ..robot.scara import JOINT_UNITS, Scara, UnreachableError
 from .teach import TeachInModel, TeachResult
 
-__all__ = ["ComparisonApp", "TeachInApp", "figure_widget"]
+__all__ = ["ComparisonApp", "TeachInApp", "figure_widget", "BOOK_ENV", "LIVE_NOTE", "static_mode"]
+
+#: The environment variable the book's build sets to "1" (``book/conf.py``): the apps
+#: then display static pictures, since no widget frontend runs them.
+BOOK_ENV = "SCARA_LAB_BOOK"
+
+#: What a static picture of an app says about running it live.
+LIVE_NOTE = ("This is a static picture of the app, as the notebook leaves it here: a web page "
+             "cannot run it, since the app needs a Python kernel. To use it live, open this "
+             "notebook in JupyterLab (<code>make lab</code> in a clone of the course, or on your "
+             "class's JupyterHub), run all cells and use the mouse on the app.")
+
+
+def static_mode() -> bool:
+    """True when the notebook runs for the book (``SCARA_LAB_BOOK=1``): apps display statically."""
+    return os.environ.get(BOOK_ENV, "").strip() == "1"
+
 
 _JOINT_OPTIONS = [("θ1 (shoulder)", 0), ("θ2 (elbow)", 1), ("d3 (quill)", 2), ("θ4 (wrist)", 3)]
 
@@ -203,7 +230,47 @@ class _App:
     def _ipython_display_(self) -> None:
         from IPython.display import display
 
-        display(self.widget)
+        if static_mode():
+            display(*self.static_outputs())
+        else:
+            display(self.widget)
+
+    # ------------------------------------------------------------------ the book's static picture
+    def static_figures(self) -> list[Figure]:
+        """The figures of the app's static picture.
+
+        This generic version gives the app's own figures; the apps override it
+        to draw new figures from their GUI-free models with
+        :mod:`scara_lab.course.plots`.
+        """
+        return list(self._figures)
+
+    def static_summary(self) -> str:
+        """HTML of the readouts that the app shows beside its figures ("" if none)."""
+        return ""
+
+    def static_outputs(self, dpi: float = 100.0) -> list[Any]:
+        """What the app displays in the book: the live note, its figures as PNG, its readouts.
+
+        Returns
+        -------
+        list
+            :class:`IPython.display.HTML` (the note, class ``scara-static-app``),
+            one :class:`IPython.display.Image` per figure of
+            :meth:`static_figures`, and the HTML of :meth:`static_summary`
+            when there is one.
+        """
+        from IPython.display import HTML, Image
+
+        outputs: list[Any] = [HTML(f'<p class="scara-static-app">{LIVE_NOTE}</p>')]
+        for fig in self.static_figures():
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=dpi)
+            outputs.append(Image(data=buf.getvalue(), format="png"))
+        summary = self.static_summary()
+        if summary:
+            outputs.append(HTML(f'<div class="scara-static-summary">{summary}</div>'))
+        return outputs
 
     def walk_widgets(self) -> list[w.Widget]:
         """Every widget of the app's layout (depth first), for checks of their CSS classes."""
@@ -319,10 +386,11 @@ class ComparisonApp(_App):
         self.joint_dropdown.observe(self._on_joint, names="value")
 
         self.readouts: dict[tuple[str, str], w.HTML] = {}
-        rows = [("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
-                ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
-                ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
-                ("violations", "limits exceeded (all joints)")]
+        self._readout_rows = rows = [
+            ("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
+            ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
+            ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
+            ("violations", "limits exceeded (all joints)")]
         cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
         for name in names:
             m = registry.get(name)
@@ -399,6 +467,22 @@ class ComparisonApp(_App):
     def readout_text(self, method: str, key: str) -> str:
         """A readout as plain text, e.g. ``readout_text("natural", "vf")``."""
         return html.unescape(_strip_tags(self.readouts[(method, key)].value))
+
+    def static_figures(self) -> list[Figure]:
+        """The comparison drawn from the model (:func:`~scara_lab.course.plots.comparison_figure`)."""
+        fig = Figure(figsize=self.figure.get_size_inches())
+        comparison_figure(self.model, fig=fig)
+        return [fig]
+
+    def static_summary(self) -> str:
+        """The readout grid (end values, peaks, limits) as an HTML table, as the app shows it."""
+        names = self.model.methods
+        head = "".join(f"<th>{html.escape(registry.get(n).label)}</th>" for n in names)
+        rows = "".join(
+            f"<tr><th>{label}</th>"
+            + "".join(f"<td>{self.readouts[(n, key)].value}</td>" for n in names) + "</tr>"
+            for key, label in self._readout_rows)
+        return f"<table><tr><th></th>{head}</tr>{rows}</table>"
 
     # ------------------------------------------------------------------ handlers
     def _edit(self, action: Callable[[], Any], revert: Callable[[], None]) -> None:
@@ -628,6 +712,20 @@ class TeachInApp(_App):
     def n_points(self) -> int:
         """Number of path points."""
         return self.model.n_points
+
+    def static_figures(self) -> list[Figure]:
+        """Figures 2 and 3 drawn from the model (:func:`~scara_lab.course.plots.figure2`, ``figure3``)."""
+        r, points = self.model.result, self.model.points()
+        fig2 = Figure(figsize=self.figure.get_size_inches())
+        figure2(points, self.robot, r.elbow, trajectory=r.trajectory, fig=fig2)
+        fig3 = Figure(figsize=self.profiles_figure.get_size_inches())
+        figure3(r.trajectory, self.robot, points=points, cartesian=False, fig=fig3)
+        return [fig2, fig3]
+
+    def static_summary(self) -> str:
+        """Points, duration, peaks against the limits and violations, as the app shows them."""
+        return (f"<p>{self.npoints.value} · {self.duration.value} · {html.escape(self.result.method)}"
+                f"</p>{self.peaks.value}<p>limits: {self.violations.value}</p>")
 
     # ------------------------------------------------------------------ programmatic use
     def add_point(self, x: float, y: float, z: float | None = None, phi: float | None = None,
