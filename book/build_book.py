@@ -4,9 +4,10 @@
    npm package ``mathjax`` at the version pinned in :data:`MATHJAX` (``npm
    pack``, the tarball checked against the pinned SHA-512 before anything is
    extracted), into ``build/vendor/``.  Done once; later builds reuse it.
-2. **Staging**: ``build/book-src/`` gets links to ``book/index.md``,
-   ``notebooks/`` and ``docs/``, so that pages keep their repository paths
-   (see ``book/conf.py``).
+2. **Staging**: ``build/book-src/`` gets copies of ``book/index.md`` (as
+   ``index.md``), the numbered notebooks and the released sheets of
+   ``notebooks/``, and the Markdown of ``docs/``, so that pages keep their
+   repository paths (see ``book/conf.py``).
 3. **Sphinx** (MyST-NB, sphinx-book-theme) executes every notebook and writes
    the HTML.  Warnings are errors (a broken link or reference fails the
    build), and so is a notebook cell that raises.
@@ -54,8 +55,10 @@ MATHJAX_SCRIPT = "mathjax/tex-svg.js"
 #: extensions it may autoload, and the menu's accessibility parts (loaded on demand).
 MATHJAX_PARTS = ("tex-svg.js", "input/tex/extensions/", "a11y/", "ui/", "sre/")
 
-#: Staging links: path in build/book-src -> path in the repository.
-STAGED = {"index.md": "book/index.md", "notebooks": "notebooks", "docs": "docs"}
+#: What is staged: (folder in the repository, glob patterns); the staged copy keeps the paths.
+STAGED = (("book", ("index.md",)),
+          ("notebooks", ("[0-9]*.ipynb", "exercises/*.ipynb")),
+          ("docs", ("*.md", "teaching/**/*.md", "teaching/*.csv", "teaching/*.yaml")))
 
 
 # ---------------------------------------------------------------------- MathJax
@@ -139,19 +142,46 @@ def vendor_mathjax(tarball: Path | None = None) -> Path:
 
 
 # ---------------------------------------------------------------------- staging, kernel
+def staged_files() -> dict[Path, Path]:
+    """Staged path (in ``build/book-src/``) -> the repository's file, for every file of the site."""
+    files = {}
+    for folder, patterns in STAGED:
+        base = ROOT / folder
+        for pattern in patterns:
+            for source in base.glob(pattern):
+                if source.is_file() and ".ipynb_checkpoints" not in source.parts:
+                    rel = source.relative_to(base)
+                    # book/index.md is the site's root page; everything else keeps its path.
+                    files[STAGE / (rel if folder == "book" else Path(folder) / rel)] = source
+    return files
+
+
 def stage() -> Path:
-    """Lay out ``build/book-src/`` as links to the repository's files (recreated each time)."""
-    if STAGE.is_symlink() or STAGE.is_file():
-        STAGE.unlink()
+    """Copy the site's sources into ``build/book-src/``, keeping their repository paths.
+
+    Copies, not links: Sphinx resolves links to their targets, and the pages' relative
+    links (``../../notebooks/...``) must resolve inside the staging folder.  Only new or
+    changed files are copied (with their times), so Sphinx rebuilds only what changed;
+    files whose source is gone are removed.
+    """
+    wanted = staged_files()
     STAGE.mkdir(parents=True, exist_ok=True)
-    for entry in STAGE.iterdir():
-        if entry.name not in STAGED:
-            raise SystemExit(f"book: unexpected {entry} in the staging folder; remove it")
-    for name, source in STAGED.items():
-        link = STAGE / name
-        if link.is_symlink() or link.exists():
-            link.unlink()
-        link.symlink_to(os.path.relpath(ROOT / source, link.parent))
+    for path in sorted(STAGE.rglob("*"), reverse=True):
+        if path.is_file() or path.is_symlink():
+            if path not in wanted:
+                path.unlink()
+        elif path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+    for dest, source in wanted.items():
+        st = source.stat()
+        if dest.is_file() and not dest.is_symlink():
+            dt = dest.stat()
+            if dt.st_size == st.st_size and int(dt.st_mtime) == int(st.st_mtime):
+                continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        tmp = dest.with_name(f".{dest.name}.tmp")
+        shutil.copy2(source, tmp)
+        os.replace(tmp, dest)
     return STAGE
 
 

@@ -1,11 +1,11 @@
 """Sphinx configuration of the course's website (``make book``, see ``book/build_book.py``).
 
-The site is built from a staging folder, ``build/book-src/``, that
-``book/build_book.py`` lays out with links to the repository's own files:
+The site is built from a staging folder, ``build/book-src/``, into which
+``book/build_book.py`` copies the repository's own files:
 
-    index.md        -> book/index.md          (the landing page, with the syllabus)
-    notebooks/      -> notebooks/             (00, 01, ... and exercises/, the sheets without solutions)
-    docs/           -> docs/                  (the reference pages and docs/teaching/, the kit)
+    index.md        <- book/index.md          (the landing page, with the syllabus)
+    notebooks/      <- notebooks/             (00, 01, ... and exercises/, the sheets without solutions)
+    docs/           <- docs/                  (the reference pages and docs/teaching/, the kit)
 
 so that every page keeps the path it has in the repository and relative links
 between them (``../notebooks/05_natural_vs_virtual.ipynb``) work on the site
@@ -96,7 +96,6 @@ html_title = "scara_lab: a course on trajectories for a SCARA robot"
 html_static_path = [str(build_book.VENDOR_STATIC), "_static"]
 html_css_files = ["scara-book.css"]
 html_favicon = "_static/favicon.svg"
-html_logo = "_static/favicon.svg"
 # Light figures on a light page; and an explicit mode, which the theme's script otherwise
 # reports as a console error on a browser's first visit.
 html_context = {"default_mode": "light"}

@@ -214,7 +214,7 @@ def test_site_is_built(site: Path):
     # The lessons were executed: notebook 00 prints its comparison, 03 shows its figures.
     lesson = (site / "notebooks" / "00_introduction.html").read_text(encoding="utf-8")
     assert "point-to-point:" in lesson and "stops at points" in lesson
-    assert (site / "notebooks" / "03_cubic_splines.html").read_text(encoding="utf-8").count("<img") >= 4
+    assert (site / "notebooks" / "03_cubic_splines.html").read_text(encoding="utf-8").count("<img") >= 3
 
 
 def test_no_file_names_another_host(site: Path):
@@ -251,6 +251,10 @@ _PAGE_FACTS = """() => {
         typeset: typeset.length,
         containers: document.querySelectorAll('mjx-container').length,
         errors: document.querySelectorAll('mjx-merror, [data-mjx-error]').length,
+        // Display formulas wider than their column must scroll, not be cut off.
+        clipped: [...document.querySelectorAll('mjx-container[display="true"]')].filter(e =>
+            e.scrollWidth > e.clientWidth + 1 &&
+            !['auto', 'scroll'].includes(getComputedStyle(e).overflowX)).length,
         images: [...document.querySelectorAll('img')].map(i => ({
             src: i.getAttribute('src'), complete: i.complete, width: i.naturalWidth})),
         links: [...document.querySelectorAll('a[href]')].map(a => a.href),
@@ -286,6 +290,8 @@ def test_page(page, server: str, site: Path, name: str):
                             f"not typeset")
     if facts["errors"]:
         problems.append(f"{facts['errors']} TeX errors in the typeset math")
+    if facts["clipped"]:
+        problems.append(f"{facts['clipped']} display formulas cut off at the column's edge")
     raw = _RAW_MATH.search(facts["text"])
     if raw:
         start = max(raw.start() - 60, 0)
@@ -354,8 +360,11 @@ def test_screenshots_of_the_landing_page_and_a_lesson(page, server: str):
     pg, log = page
     _open(pg, f"{server}/index.html")
     assert pg.locator("h1").first.inner_text().strip()
-    assert pg.locator("table").count() >= 1, "the landing page has no syllabus table"
+    syllabus = pg.locator("table").first
+    assert syllabus.count() == 1, "the landing page has no syllabus table"
+    assert "00 Introduction" in syllabus.inner_text() and "capstone" in syllabus.inner_text()
     bs.save_screenshot(pg, "book-index")
+    bs.save_screenshot(pg, "book-index-syllabus", element=pg.locator("#syllabus"))
     _open(pg, f"{server}/notebooks/03_cubic_splines.html")
     bs.save_screenshot(pg, "book-03_cubic_splines")
     formula = pg.locator("div.math mjx-container").first
