@@ -8,7 +8,9 @@ what would be valid.  No function re-checks by hand.
 from __future__ import annotations
 
 import math
-from typing import Any
+import os
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -22,6 +24,10 @@ __all__ = [
     "as_times",
     "as_path_values",
     "as_per_joint",
+    "as_vector",
+    "as_text",
+    "as_path",
+    "as_folder",
     "first_bad_index",
 ]
 
@@ -75,8 +81,9 @@ def as_finite_array(name: str, value: Any, ndim: int | tuple[int, ...] | None = 
 
 
 def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
-              unit: str = "", what: str | None = None) -> float:
-    """One finite real number (a Python ``float``), optionally > 0 or ≥ 0.
+              unit: str = "", what: str | None = None, low: float | None = None,
+              high: float | None = None) -> float:
+    """One finite real number (a Python ``float``), optionally > 0, ≥ 0 or within bounds.
 
     Parameters
     ----------
@@ -90,6 +97,8 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
         Appended to the value in messages (``"s"``, ``"rad/s"``).
     what : str, optional
         What a value in range is, for the range messages ("a positive time in s").
+    low, high : float, optional
+        Inclusive bounds; the message names the valid range.
 
     Raises
     ------
@@ -113,7 +122,18 @@ def as_scalar(name: str, value: Any, *, positive: bool = False, nonnegative: boo
     if nonnegative and not v >= 0:
         raise ValueError(f"`{name}` must {'be ' + what if what else 'not be negative'}, "
                          f"got {v:g}{suffix}")
+    if (low is not None and v < low) or (high is not None and v > high):
+        raise ValueError(f"`{name}` must be {what or _range(low, high, suffix)}, "
+                         f"got {v:g}{suffix}")
     return v
+
+
+def _range(low: float | None, high: float | None, suffix: str = "") -> str:
+    if low is None:
+        return f"at most {high:g}{suffix}"
+    if high is None:
+        return f"at least {low:g}{suffix}"
+    return f"in [{low:g}, {high:g}]{suffix}"
 
 
 def as_int(name: str, value: Any, *, minimum: int | None = None,
@@ -249,3 +269,64 @@ def as_per_joint(name: str, value: Any, joints: tuple[int, ...], *,
         i = first_bad_index(out <= 0)
         raise ValueError(f"`{name}` must be positive, but `{name}[{i}]` is {out[i]:g}")
     return out
+
+
+def as_vector(name: str, value: Any, labels: Sequence[str], *, item: str = "value",
+              per: str = "joint", positive: bool = False, nonnegative: bool = False
+              ) -> tuple[float, ...]:
+    """Exactly one finite number per label (``len(labels)`` of them), as a tuple of floats.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, used in error messages.
+    value : array_like, 1-D
+        What the user passed.
+    labels : sequence of str
+        What each entry is (``("theta1", "theta2", "d3", "theta4")``); the
+        message of a bad entry names its index and its label.
+    item, per : str
+        Words of the shape message: "`kp` must have one gain per joint (4)".
+    positive, nonnegative : bool
+        Require every entry > 0 or ≥ 0.
+
+    Raises
+    ------
+    ValueError
+        If ``value`` is not 1-D with ``len(labels)`` finite numbers, or an entry
+        is out of the range asked.
+    """
+    v = as_finite_array(name, value, ndim=1)
+    if v.shape != (len(labels),):
+        raise ValueError(f"`{name}` must have one {item} per {per} ({len(labels)}), "
+                         f"got shape {v.shape}")
+    for flag, bad, rule in ((positive, v <= 0, "must be positive"),
+                            (nonnegative, v < 0, "must not be negative")):
+        if flag and bad.any():
+            j = first_bad_index(bad)
+            raise ValueError(f"`{name}` {rule}, but `{name}[{j}]` ({labels[j]}) is {v[j]:g}")
+    return tuple(float(x) for x in v)
+
+
+def as_text(name: str, value: Any, hint: str = "") -> str:
+    """A non-empty ``str`` (``hint`` says what one looks like, in the message)."""
+    if not isinstance(value, str) or not value:
+        extra = f" ({hint})" if hint else ""
+        raise ValueError(f"`{name}` must be a non-empty string{extra}, got {value!r:.80}")
+    return value
+
+
+def as_path(name: str, value: Any) -> Path:
+    """A :class:`~pathlib.Path` from a ``str`` or ``os.PathLike`` (not empty)."""
+    if not isinstance(value, (str, os.PathLike)) or not str(value):
+        raise ValueError(f"`{name}` must be a path (str or os.PathLike), got {value!r:.80}")
+    return Path(value)
+
+
+def as_folder(name: str, value: Any, purpose: str = "") -> Path:
+    """An existing folder as a :class:`~pathlib.Path` (``purpose`` ends the message: "to serve")."""
+    path = as_path(name, value)
+    if not path.is_dir():
+        extra = f" {purpose}" if purpose else ""
+        raise ValueError(f"`{name}` must be an existing folder{extra}, got {str(value)!r}")
+    return path
