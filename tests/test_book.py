@@ -255,6 +255,20 @@ _PAGE_FACTS = """() => {
         clipped: [...document.querySelectorAll('mjx-container[display="true"]')].filter(e =>
             e.scrollWidth > e.clientWidth + 1 &&
             !['auto', 'scroll'].includes(getComputedStyle(e).overflowX)).length,
+        // Wide tables, images and code must scroll inside the text column, not run off it.
+        overflowing: (() => {
+            const article = document.querySelector('article') || main;
+            const right = article.getBoundingClientRect().right;
+            const scrolls = el => { for (let e = el.parentElement; e && e !== article.parentElement;
+                                         e = e.parentElement) {
+                                        if (['auto', 'scroll'].includes(getComputedStyle(e).overflowX)
+                                            && e.scrollWidth > e.clientWidth) return true; }
+                                    return false; };
+            return [...article.querySelectorAll('table, img, pre, mjx-container')]
+                .filter(e => e.getBoundingClientRect().right > right + 1 && !scrolls(e))
+                .map(e => e.tagName.toLowerCase() + ' ' + (e.innerText || e.getAttribute('src') || '')
+                          .slice(0, 60));
+        })(),
         images: [...document.querySelectorAll('img')].map(i => ({
             src: i.getAttribute('src'), complete: i.complete, width: i.naturalWidth})),
         links: [...document.querySelectorAll('a[href]')].map(a => a.href),
@@ -290,6 +304,8 @@ def test_page(page, server: str, site: Path, name: str):
                             f"not typeset")
     if facts["errors"]:
         problems.append(f"{facts['errors']} TeX errors in the typeset math")
+    for what in facts["overflowing"]:
+        problems.append(f"runs off the text column at 1366 px: {what!r}")
     if facts["clipped"]:
         problems.append(f"{facts['clipped']} display formulas cut off at the column's edge")
     raw = _RAW_MATH.search(facts["text"])
