@@ -219,6 +219,8 @@ def build(jobs: int | None = None, clean: bool = False) -> float:
     jobs = jobs or os.cpu_count() or 1
     args = ["-b", "html", "-W", "--keep-going", "-j", str(jobs), "-q",
             "-d", str(DOCTREES), "-c", str(BOOK), str(STAGE), str(OUT)]
+    print(f"book: executing the notebooks and writing {OUT.relative_to(ROOT)}/ "
+          f"({jobs} at a time; a minute or two from nothing)", flush=True)
     status = build_main(args)
     seconds = time.perf_counter() - start
     if status:

@@ -45,6 +45,13 @@ _venv_kernels = Path(sys.prefix) / "share" / "jupyter"
 os.environ["JUPYTER_PATH"] = os.pathsep.join(
     [str(_venv_kernels)] + [p for p in os.environ.get("JUPYTER_PATH", "").split(os.pathsep) if p])
 build_book.check_kernel()
+# The kernels get an IPython folder of their own: no user's startup files or profile reach
+# the book, and they do not warn that they talk to the build over loopback TCP.
+_ipython = build_book.BUILD / "book-ipython"
+(_ipython / "profile_default").mkdir(parents=True, exist_ok=True)
+(_ipython / "profile_default" / "ipython_kernel_config.py").write_text(
+    "c.IPKernelApp.log_level = 'ERROR'\n", encoding="utf-8")
+os.environ["IPYTHONDIR"] = str(_ipython)
 # Read by scara_lab.course.widgets in the kernels the build starts: apps render statically.
 os.environ[build_book.BOOK_ENV] = "1"
 os.environ.pop("SCARA_LAB_TEST", None)
