@@ -78,7 +78,10 @@ myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 nb_execution_mode = "force"
 nb_execution_timeout = 180            # per cell, as nbval's --nbval-cell-timeout (with slack)
-nb_execution_raise_on_error = True    # a cell that raises fails the build
+# A cell that raises fails the build: myst-nb reports it as a warning with the cell's
+# traceback (an error under -W, which book/build_book.py always passes), and
+# _fail_on_execution_errors below stops the build even without -W.
+nb_execution_raise_on_error = False
 nb_execution_show_tb = True
 nb_execution_in_temp = False          # the notebook's own folder, as in JupyterLab
 nb_merge_streams = True
@@ -121,3 +124,24 @@ html_theme_options = {
     "navigation_with_keys": False,
     "search_bar_text": "Search the course…",
 }
+
+
+# ---------------------------------------------------------------------- execution errors
+def _fail_on_execution_errors(app, env):
+    """After reading: a notebook whose cell raised makes the build fail (exit status 1)."""
+    from myst_nb.sphinx_ import NbMetadataCollector
+    from sphinx.util import logging
+
+    logger = logging.getLogger("scara_lab.book")
+    recorded = NbMetadataCollector.get_doc_data(env)
+    for docname in sorted(env.found_docs):
+        data = NbMetadataCollector.get_exec_data(env, docname) if docname in recorded else None
+        if data and not data.get("succeeded", True):
+            tb = [line for line in (data.get("traceback") or "").strip().splitlines() if line]
+            logger.error("a cell raised while the book was built (%s)%s", data.get("error"),
+                         f": {tb[-1]}" if tb else "", location=docname)
+            app.statuscode = 1
+
+
+def setup(app):
+    app.connect("env-updated", _fail_on_execution_errors)

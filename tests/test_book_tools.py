@@ -186,3 +186,40 @@ def test_the_figures_command_line(tmp_path):
     bad = subprocess.run([sys.executable, str(ROOT / "book" / "figures.py"), "nonsense",
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "unknown figure(s) nonsense: valid figure2_workspace" in bad.stderr
+
+
+# ---------------------------------------------------------------------- the build's execution
+def _tiny_book(folder: Path, source: str, tags: list[str]) -> Path:
+    import nbformat
+
+    (folder / "notebooks").mkdir(parents=True)
+    (folder / "index.md").write_text("# A tiny book\n\n```{toctree}\n:glob:\n\nnotebooks/[0-9]*\n```\n")
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [nbformat.v4.new_markdown_cell("# 00 · A lesson"),
+                nbformat.v4.new_code_cell(source, metadata={"tags": tags} if tags else {})]
+    nbformat.write(nb, folder / "notebooks" / "00_lesson.ipynb")
+    return folder
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("tags, fails", [([], True), (["raises-exception"], False)],
+                         ids=["a cell that raises", "tagged raises-exception"])
+def test_a_cell_that_raises_fails_the_build(tmp_path, tags, fails):
+    """With the book's own configuration, a notebook cell that raises stops the build."""
+    import subprocess
+
+    src = _tiny_book(tmp_path / "src", "1 / 0", tags)
+    done = subprocess.run([sys.executable, "-m", "sphinx", "-b", "html", "-q", "-c",
+                           str(ROOT / "book"), "-d", str(tmp_path / "doctrees"), str(src),
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=600)
+    if fails:
+        out = done.stdout + done.stderr
+        assert done.returncode != 0, out
+        assert "ZeroDivisionError" in out and "a cell raised while the book was built" in out, out[-3000:]
+        assert "report this error" not in out               # a message, not Sphinx's crash report
+        assert "00_lesson.ipynb" in out
+    else:
+        assert done.returncode == 0, done.stderr[-2000:]
+        page = (tmp_path / "out" / "notebooks" / "00_lesson.html").read_text(encoding="utf-8")
+        assert "ZeroDivisionError" in page          # the error is shown, as in JupyterLab
