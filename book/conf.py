@@ -105,6 +105,7 @@ html_theme = "sphinx_book_theme"
 html_title = "scara_lab: a course on trajectories for a SCARA robot"
 html_static_path = [str(build_book.VENDOR_STATIC), "_static"]
 html_css_files = ["scara-book.css"]
+html_js_files = ["scara-book.js"]
 html_favicon = "_static/favicon.svg"
 # Light figures on a light page; and an explicit mode, which the theme's script otherwise
 # reports as a console error on a browser's first visit.

@@ -392,7 +392,7 @@ def test_screenshots_of_the_landing_page_and_a_lesson(page, server: str):
 
 
 def test_works_from_the_folder(page, site: Path):
-    """Opened as files (no server at all), a lesson still typesets its math and loads its figures."""
+    """Opened as files (no server at all): math, figures and search work, with no error."""
     pg, log = page
     _open(pg, (site / "notebooks" / "04_virtual_points.html").as_uri())
     facts = pg.evaluate(_PAGE_FACTS)
@@ -400,5 +400,11 @@ def test_works_from_the_folder(page, site: Path):
     _open(pg, (site / "notebooks" / "05_natural_vs_virtual.html").as_uri())
     facts = pg.evaluate(_PAGE_FACTS)
     assert all(i["width"] > 0 for i in facts["images"]) and facts["images"]
-    assert not log.refused, log.refused
-    assert not log.page_errors, log.page_errors
+    _open(pg, (site / "search.html").as_uri() + "?q=virtual")
+    results = pg.locator("#search-results ul.search li")
+    results.first.wait_for(timeout=60_000)
+    pg.wait_for_function("""() => { const p = document.querySelector('#search-results p');
+                                    return p && /found|match/i.test(p.innerText); }""",
+                         timeout=60_000)
+    assert results.count() >= 5
+    assert not log.problems(), log.problems()
