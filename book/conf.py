@@ -102,7 +102,7 @@ mathjax3_config = {
 
 # ---------------------------------------------------------------------- HTML
 html_theme = "sphinx_book_theme"
-html_title = "scara_lab: a course on trajectories for a SCARA robot"
+html_title = "scara_lab · the course"
 html_static_path = [str(build_book.VENDOR_STATIC), "_static"]
 html_css_files = ["scara-book.css"]
 html_js_files = ["scara-book.js"]
@@ -124,6 +124,8 @@ html_theme_options = {
     "launch_buttons": {},
     "navigation_with_keys": False,
     "search_bar_text": "Search the course…",
+    # One search field, in the sidebar: no second one in a header band above the page.
+    "navbar_persistent": [],
 }
 
 
