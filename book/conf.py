@@ -146,5 +146,13 @@ def _fail_on_execution_errors(app, env):
             app.statuscode = 1
 
 
+def _drop_widget_state(app, env):
+    """No widget state in the pages: no widget runs there (the apps are static pictures)."""
+    for data in getattr(env, "nb_metadata", {}).values():
+        for key in [k for k in data.get("js_files", {}) if k.startswith("ipywidgets")]:
+            del data["js_files"][key]
+
+
 def setup(app):
     app.connect("env-updated", _fail_on_execution_errors)
+    app.connect("env-updated", _drop_widget_state)

@@ -211,6 +211,8 @@ def test_site_is_built(site: Path):
     assert not any(p.startswith("instructor/") for p in pages), "the solutions are on the site"
     text = "".join(p.read_text(encoding="utf-8") for p in site.rglob("*.html"))
     assert "### BEGIN SOLUTION" not in text
+    # No widget manager nor widget state: the apps are static pictures here.
+    assert "widget-state+json" not in text and "embed-amd" not in text
     # The lessons were executed: notebook 00 prints its comparison, 03 shows its figures.
     lesson = (site / "notebooks" / "00_introduction.html").read_text(encoding="utf-8")
     assert "point-to-point:" in lesson and "stops at points" in lesson
