@@ -208,6 +208,7 @@ def test_site_is_built(site: Path):
     missing += [f"{doc}.html" for doc in KIT if f"{doc}.html" not in pages]
     assert not missing, f"pages missing from the book: {missing}"
     assert len(LESSONS) >= 9 and len(SHEETS) >= 4 and len(KIT) >= 5
+    assert {"05_natural_vs_virtual", "06_teach_in"} <= set(APP_LESSONS)
     assert not any(p.startswith("instructor/") for p in pages), "the solutions are on the site"
     text = "".join(p.read_text(encoding="utf-8") for p in site.rglob("*.html"))
     assert "### BEGIN SOLUTION" not in text
@@ -356,22 +357,28 @@ def test_search_finds_virtual(page, server: str):
     bs.save_screenshot(pg, "book-search")
 
 
-@pytest.mark.parametrize("lesson", ["05_natural_vs_virtual", "06_teach_in"])
+#: The lessons that display an app (notebooks 05, 06, 09, ...): found in their sources.
+APP_LESSONS = sorted(p.stem for p in (ROOT / "notebooks").glob("[0-9]*.ipynb")
+                     if re.search(r"\b(ComparisonApp|TeachInApp)\(", p.read_text(encoding="utf-8")))
+
+
+@pytest.mark.parametrize("lesson", APP_LESSONS)
 def test_apps_are_static_figures(page, server: str, lesson: str):
     """The apps appear as figures from their models, with the line on running them live."""
     pg, log = page
     _open(pg, f"{server}/notebooks/{lesson}.html")
     note = pg.locator(".scara-static-app")
-    assert note.count() == 1, f"{lesson}: {note.count()} static app notes"
-    assert "make lab" in note.inner_text() and "JupyterLab" in note.inner_text()
-    # The figures follow the note in the same cell's output, and have loaded.
-    cell = note.locator("xpath=ancestor::div[contains(@class, 'cell_output')]")
-    widths = cell.locator("img").evaluate_all("els => els.map(i => i.naturalWidth)")
-    assert len(widths) == (1 if lesson.startswith("05") else 2) and min(widths) > 400, widths
-    assert pg.locator(".scara-static-summary").count() == 1
+    assert note.count() >= 1, f"{lesson}: no static picture of its app"
+    for k in range(note.count()):
+        assert "make lab" in note.nth(k).inner_text() and "JupyterLab" in note.nth(k).inner_text()
+        # The figures follow the note in the same cell's output, and have loaded.
+        cell = note.nth(k).locator("xpath=ancestor::div[contains(@class, 'cell_output')]")
+        widths = cell.locator("img").evaluate_all("els => els.map(i => i.naturalWidth)")
+        assert widths and min(widths) > 400, widths
+    assert pg.locator(".scara-static-summary").count() == note.count()
     assert not log.problems(), log.problems()
-    note.scroll_into_view_if_needed()
-    bs.save_screenshot(pg, f"book-{lesson}", element=note)
+    note.first.scroll_into_view_if_needed()
+    bs.save_screenshot(pg, f"book-{lesson}", element=note.first)
 
 
 def test_screenshots_of_the_landing_page_and_a_lesson(page, server: str):
