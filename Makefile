@@ -7,7 +7,7 @@ PYTEST := $(PY) -m pytest -p no:cacheprovider
 NBVAL  := --nbval-lax --nbval-current-env --nbval-cell-timeout=120
 export MPLBACKEND ?= Agg
 
-.PHONY: lab test test-unit test-notebooks test-browser bench chromium bubblewrap venv clean
+.PHONY: lab test test-unit test-notebooks test-browser test-book book figures bench chromium bubblewrap venv clean
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -45,7 +45,7 @@ bubblewrap:
 	fi
 
 ## make test: unit tests, browser tests, then every notebook under nbval; fails when no test ran
-test: $(STAMP) chromium bubblewrap
+test: $(STAMP) chromium bubblewrap book
 	$(PYTEST) tests
 	SCARA_LAB_TEST=1 $(PYTEST) $(NBVAL) notebooks/*.ipynb notebooks/exercises instructor
 
@@ -57,6 +57,19 @@ test-notebooks: $(STAMP)
 
 test-browser: $(STAMP) chromium
 	$(PYTEST) tests -m browser
+
+## make book: the course as a static website in build/book/ (every notebook executed; MathJax
+## from its pinned npm package, fetched once into build/vendor/). Open build/book/index.html.
+book: $(STAMP)
+	$(PY) book/build_book.py
+
+## the built website in headless Chromium, served on 127.0.0.1 (tests/test_book.py)
+test-book: book chromium
+	$(PYTEST) tests/test_book.py
+
+## make figures: the key figures as PNG and SVG for slides, in build/figures/
+figures: $(STAMP)
+	$(PY) book/figures.py --out build/figures
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py --markdown docs/benchmarks.md
