@@ -203,3 +203,57 @@ def test_comparison_of_three_methods(clamped):
     with pytest.raises(ValueError, match="must be one of"):
         model.set_methods(("natural", "cubic"))
     assert model.methods == ("natural", "trapezoidal")
+
+
+@pytest.fixture
+def minimum_jerk():
+    """A quintic-degree method made at run time: rest-to-rest quintics through the points.
+
+    Each segment is the minimum-jerk polynomial between two points with zero velocity and
+    acceleration at both ends, built with scipy's BPoly.from_derivatives (a bare PPoly).
+    """
+    from scipy.interpolate import BPoly
+
+    def build(t, q):
+        zeros = np.zeros_like(q)
+        bp = BPoly.from_derivatives(t, np.stack([q, zeros, zeros], axis=1))
+        return PPoly.from_bernstein_basis(bp)
+
+    method = methods.register(dataclasses.replace(
+        methods.get("natural"), name="minimum_jerk", label="minimum-jerk quintics", build=build,
+        color="C9"))
+    yield method
+    methods.unregister("minimum_jerk")
+
+
+def test_a_quintic_method_registered_at_run_time_goes_through_the_files_and_execute(
+        minimum_jerk, tmp_path, capsys):
+    traj = scale_to_limits(plan_trajectory(PATH.t, Q, "minimum_jerk"), ROBOT)
+    assert traj.degree == 5 and traj.method == "minimum_jerk"
+    np.testing.assert_allclose(traj(traj.x[[0, -1]]), Q[[0, -1]], atol=1e-12)
+    np.testing.assert_allclose(traj(traj.x, 1), 0.0, atol=1e-9)        # it stops at every point
+    assert check_limits(traj, ROBOT) == []
+    # The coefficient file grows to six coefficients per joint and reads back bit for bit.
+    path = write_coefficient_file(tmp_path / "c.txt", traj)
+    first = next(line for line in path.read_text().splitlines() if not line.startswith("#"))
+    assert len(first.split()) == 6 * 4 + 1
+    back = read_coefficient_file(path)
+    np.testing.assert_array_equal(back.c, traj.c)
+    assert back.method == "minimum_jerk" and back.degree == 5
+    # The controller evaluates the six coefficients online and follows them.
+    run = execute(path)
+    assert run.completed, run.events[-1]
+    during = (run.time >= run.trajectory_start - 1e-9) & (
+        run.time <= run.trajectory_start + traj.duration + 1e-9)
+    t_ref = run.time[during] - run.trajectory_start + traj.x[0]
+    assert during.sum() == int(round(traj.duration * 1000)) + 1
+    np.testing.assert_allclose(run.q_ref[during], traj(np.minimum(t_ref, traj.x[-1])),
+                               atol=1e-9)
+    # Both apps' models and the command line take it like any other.
+    assert ComparisonModel(methods=("virtual", "minimum_jerk")).result.readouts[
+        "minimum_jerk"].v_start == pytest.approx(0.0, abs=1e-12)
+    assert TeachInModel(method="minimum_jerk").result.trajectory.degree == 5
+    assert main(["plan", "--method", "minimum_jerk", "--scale-to-limits",
+                 "--out", str(tmp_path / "cli")]) == 0
+    assert read_coefficient_file(tmp_path / "cli" / "coefficients.txt").degree == 5
+    capsys.readouterr()
