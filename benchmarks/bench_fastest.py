@@ -33,17 +33,8 @@ BUDGET_S = 3.0
 
 
 def random_path(n: int, seed: int, robot: sl.Scara) -> tuple[np.ndarray, np.ndarray]:
-    """Reachable random points (x, y in the arm's reach, z inside the stroke), 1 s apart."""
-    rng = np.random.default_rng(seed)
-    while True:
-        r, a = rng.uniform(0.25, 0.55, n), rng.uniform(-1.2, 1.2, n)
-        poses = np.c_[r * np.cos(a), r * np.sin(a), rng.uniform(0.02, 0.18, n),
-                      rng.uniform(-1.5, 1.5, n)]
-        t = np.arange(n, dtype=float)
-        try:
-            return t, sl.joint_path(t, poses, robot)
-        except sl.UnreachableError:
-            continue
+    """Reachable random points one second apart (the library's generator, as the tests use)."""
+    return sl.random_path(n, seed, robot)
 
 
 def toppra_timing(spline, robot: sl.Scara, parametrizer: str = "ParametrizeConstAccel"):

@@ -18,7 +18,7 @@ from .robot_side.controller import (PDGains, RobotController, RunRecord, RunRefu
 from .robot_side.dynamics import BlockedJoint, ScaraDynamics
 from .controller_files import (ControllerFileError, ReferenceData, read_coefficient_file,
                     read_reference_file, write_coefficient_file, write_reference_file)
-from .robot.path import PathPoints, example_path, joint_path, read_path_csv
+from .robot.path import PathPoints, example_path, joint_path, random_path, read_path_csv
 from .robot.scara import JOINT_NAMES, JOINT_UNITS, Scara, UnreachableError
 from .trajectories import methods
 from .trajectories import (FastestTimingError, LimitViolation, Trajectory, best_virtual_points,
@@ -43,6 +43,7 @@ __all__ = [
     "JOINT_UNITS",
     "PathPoints",
     "example_path",
+    "random_path",
     "joint_path",
     "Trajectory",
     "natural_spline",

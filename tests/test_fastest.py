@@ -23,17 +23,8 @@ TEXTBOOK = (np.array([0.0, 2.0, 3.0, 5.0]), np.array([0.0, 2 * np.pi, np.pi / 2,
 
 
 def random_path(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Reachable random Cartesian points (inside the stroke), one second apart, in joints."""
-    rng = np.random.default_rng(seed)
-    while True:
-        r, a = rng.uniform(0.25, 0.55, n), rng.uniform(-1.2, 1.2, n)
-        poses = np.c_[r * np.cos(a), r * np.sin(a), rng.uniform(0.02, 0.18, n),
-                      rng.uniform(-1.5, 1.5, n)]
-        t = np.arange(n, dtype=float)
-        try:
-            return t, sl.joint_path(t, poses, ROBOT)
-        except sl.UnreachableError:
-            continue
+    """Reachable random points one second apart, in joints (the library's generator)."""
+    return sl.random_path(n, seed, ROBOT)
 
 
 def dense_peaks(traj: PPoly, order: int) -> np.ndarray:

@@ -144,3 +144,20 @@ def test_joint_conditions_refuse_a_singular_point_by_name():
         joint_conditions(points, q, ROBOT, where=lambda i: f"file.csv, line {i + 2}")
     with pytest.raises(ValueError, match="`points` must be a scara_lab.PathPoints"):
         joint_conditions("points", q)
+
+
+def test_random_path_is_reproducible_reachable_and_named():
+    from scara_lab import Scara, random_path
+    t, q = random_path(8, 3)
+    t2, q2 = random_path(8, 3)
+    np.testing.assert_array_equal(q, q2)
+    np.testing.assert_array_equal(t, np.arange(8.0))
+    Scara().check_joint_limits(q)
+    poses = Scara().fk(q)
+    r = np.hypot(poses[:, 0], poses[:, 1])
+    assert np.all((r > 0.25 - 1e-12) & (r < 0.55 + 1e-12))
+    assert random_path(3, 0, spacing=0.5)[0].tolist() == [0.0, 0.5, 1.0]
+    for bad, match in ((dict(n=1), "`n` must be"), (dict(n=3, seed=-1), "`seed` must be"),
+                       (dict(n=3, spacing=0), "`spacing` must be")):
+        with pytest.raises(ValueError, match=match):
+            random_path(**bad)

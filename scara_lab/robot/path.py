@@ -39,10 +39,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .._validate import as_finite_array, as_path_values, as_shaped_like, as_times
+from .._validate import (as_finite_array, as_int, as_path_values, as_scalar, as_shaped_like,
+                         as_times)
 from .scara import Elbow, Scara, UnreachableError, as_robot
 
-__all__ = ["PathPoints", "joint_path", "example_path", "read_path_csv", "joint_conditions"]
+__all__ = ["PathPoints", "joint_path", "example_path", "random_path", "read_path_csv",
+           "joint_conditions"]
 
 
 @dataclass(frozen=True)
@@ -229,6 +231,36 @@ def example_path() -> PathPoints:
         ]
     )
     return PathPoints(t, poses)
+
+
+def random_path(n: int, seed: int = 0, robot: Scara | None = None, spacing: float = 1.0,
+                elbow: Elbow = "right") -> tuple[np.ndarray, np.ndarray]:
+    """A reproducible random path of ``n`` reachable points, in joint space.
+
+    Points lie at 0.25-0.55 m from the base within ±1.2 rad of the x axis,
+    inside the quill's stroke, with tool angles within ±1.5 rad, ``spacing``
+    seconds apart; draws that leave the joint limits are drawn again.  For
+    tests, benchmarks and exercises that need paths other than the example.
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+    q : ndarray, shape (n, 4)
+        :func:`joint_path` of the points on the ``elbow`` branch.
+    """
+    n = as_int("n", n, minimum=2)
+    spacing = as_scalar("spacing", spacing, positive=True, unit="s")
+    robot = as_robot(robot)
+    rng = np.random.default_rng(as_int("seed", seed, minimum=0))
+    while True:
+        r, a = rng.uniform(0.25, 0.55, n), rng.uniform(-1.2, 1.2, n)
+        poses = np.c_[r * np.cos(a), r * np.sin(a), rng.uniform(0.02, 0.18, n),
+                      rng.uniform(-1.5, 1.5, n)]
+        t = spacing * np.arange(n, dtype=float)
+        try:
+            return t, joint_path(t, poses, robot, elbow)
+        except UnreachableError:
+            continue
 
 
 _POSE_COLUMNS = ("t", "x", "y", "z", "phi")
