@@ -160,6 +160,26 @@ def test_joint_path_names_unreachable_point():
         joint_path(path.t, poses)
 
 
+def test_joint_path_names_the_annulus_the_elbow_limit_allows():
+    # Regression: joint_path ran ik without limits, so a point too far out was refused with
+    # "valid 0.05 m ≤ r ≤ 0.6 m" (the geometry alone) and one inside the elbow-limited hole
+    # only with "theta2 = 3.142 rad is beyond its joint limit"; the teach-in's status line
+    # and the command line showed those.  Both now name 0.1676 m ≤ r ≤ 0.6 m, as ik does.
+    path = example_path()
+    for xy, r in (([0.62, 0.1], "0.628"), ([0.0, 0.05], "0.05"), ([0.1, 0.0], "0.1")):
+        poses = path.poses.copy()
+        poses[4, :2] = xy
+        for elbow in ("right", "left"):
+            with pytest.raises(UnreachableError, match=rf"^point 4 \(x=.*\) is outside the "
+                               rf"reachable annulus: r = {r} m, valid 0.1676 m ≤ r ≤ 0.6 m") as info:
+                joint_path(path.t, poses, elbow=elbow)
+            assert info.value.point == 4
+    # On the inner boundary a point is accepted.
+    poses = path.poses.copy()
+    poses[4, :2] = [0.0, robot.reach[0]]
+    joint_path(path.t, poses)
+
+
 def test_joint_path_bad_times():
     path = example_path()
     with pytest.raises(ValueError, match=r"`t` must be strictly increasing, but `t\[2\]`"):

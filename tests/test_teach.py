@@ -75,7 +75,7 @@ def test_add_point_with_time_inserts_in_order(model):
 @pytest.mark.parametrize("x, y, z, match", [
     (0.7, 0.0, None, "outside the reachable annulus"),
     (0.02, 0.04, None, "outside the reachable annulus"),
-    (0.0, 0.1, None, "beyond its joint limit"),
+    (0.0, 0.1, None, r"r = 0.1 m, valid 0.1676 m ≤ r ≤ 0.6 m \(the elbow.s limit"),
     (-0.2, 0.4, 0.3, "outside the stroke"),
 ])
 def test_unreachable_points_are_refused_and_nothing_changes(model, x, y, z, match):

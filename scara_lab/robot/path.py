@@ -193,6 +193,9 @@ def joint_path(
     """
     robot = Scara() if robot is None else robot
     pts = PathPoints(t, poses)
+    # The annulus the elbow's limit allows (θ2 is never shifted by whole turns below),
+    # named as Scara.ik names it; the other limits are checked after unwrapping.
+    robot.check_reach(pts.poses, elbow)
     q = robot.ik(pts.poses, elbow=elbow, check_limits=False)
     # Unwrap θ1 and θ4 (θ2 never wraps on one branch): consecutive values
     # then differ by less than π, the short way round.

@@ -170,7 +170,41 @@ class Scara:
         p = as_finite_array("pose", pose)
         if p.shape[-1:] != (4,):
             raise ValueError(f"`pose` must end in 4 values (x, y, z, φ), got shape {p.shape}")
+        self.check_reach(p, elbow, check_limits=check_limits)
         x, y, z, phi = np.moveaxis(p, -1, 0)
+        c2 = (x * x + y * y - self.l1**2 - self.l2**2) / (2 * self.l1 * self.l2)
+        t2 = np.arccos(np.clip(c2, -1.0, 1.0))
+        if elbow == "left":
+            t2 = -t2
+        t1 = np.arctan2(y, x) - np.arctan2(self.l2 * np.sin(t2), self.l1 + self.l2 * np.cos(t2))
+        t1 = _wrap(t1)
+        t4 = _wrap(phi - t1 - t2)
+        q = np.stack([t1, t2, z, t4], axis=-1)
+        if check_limits:
+            self.check_joint_limits(q, what="point")
+        return q
+
+    def check_reach(self, pose: np.ndarray, elbow: Elbow = "right",
+                    check_limits: bool = True) -> None:
+        """Raise :class:`UnreachableError` for the first pose outside the reachable xy annulus.
+
+        Parameters
+        ----------
+        pose : array_like, shape (..., 4) or (..., 2)
+            Poses ``(x, y, z, φ)``, or only their ``(x, y)``, in m.
+        elbow : {"right", "left"}
+            The branch whose elbow limit sets the inner radius.
+        check_limits : bool
+            With the limits, the annulus this branch's elbow limit allows
+            (``0.1676 m ≤ r ≤ 0.6 m`` for the default robot, :attr:`reach`);
+            without, the geometry's ``|l1 - l2| ≤ r ≤ l1 + l2``.
+        """
+        as_choice("elbow", elbow, ("right", "left"))
+        p = as_finite_array("pose", pose)
+        if p.shape[-1:] not in ((4,), (2,)):
+            raise ValueError(f"`pose` must end in 4 values (x, y, z, φ) or in (x, y), "
+                             f"got shape {p.shape}")
+        x, y = p[..., 0], p[..., 1]
         r2 = x * x + y * y
         c2 = (r2 - self.l1**2 - self.l2**2) / (2 * self.l1 * self.l2)
         # The annulus the tool reaches: the geometry alone gives |l1 - l2| ≤ r ≤ l1 + l2;
@@ -195,16 +229,6 @@ class Scara:
                 f"reachable annulus: r = {r:.4g} m, valid {r_min:.4g} m ≤ r ≤ "
                 f"{self.l1 + self.l2:.4g} m{why}", point=_point(i)
             )
-        t2 = np.arccos(np.clip(c2, -1.0, 1.0))
-        if elbow == "left":
-            t2 = -t2
-        t1 = np.arctan2(y, x) - np.arctan2(self.l2 * np.sin(t2), self.l1 + self.l2 * np.cos(t2))
-        t1 = _wrap(t1)
-        t4 = _wrap(phi - t1 - t2)
-        q = np.stack([t1, t2, z, t4], axis=-1)
-        if check_limits:
-            self.check_joint_limits(q, what="point")
-        return q
 
     # ------------------------------------------------------------------ differential kinematics
     def jacobian(self, q: np.ndarray) -> np.ndarray:
