@@ -98,7 +98,7 @@ def test_plan_beyond_the_limits_writes_and_warns(tmp_path, capsys):
 @pytest.mark.parametrize("rows,header,match", [
     ([(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.9, 0.0, 0.1, 0.0)], "t,x,y,z,phi",
      r"points.csv, line 3: point 1 .*outside the reachable annulus: r = 0.9 m, "
-     r"valid 0.1676 m ≤ r ≤ 0.6 m"),
+     r"valid 0.1676 m ≤ r ≤ 0.6 m$"),
     ([(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.1, 0.0, 0.1, 0.0)], "t,x,y,z,phi",
      r"line 3: point 1 .*r = 0.1 m, valid 0.1676 m ≤ r ≤ 0.6 m \(the elbow's limit"),
     ([(0.0, 0.45, -0.2, 0.02, 0.0), (1.0, 0.4, 0.0, 0.5, 0.0)], "t,x,y,z,phi",

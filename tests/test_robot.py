@@ -174,6 +174,11 @@ def test_joint_path_names_the_annulus_the_elbow_limit_allows():
                                rf"reachable annulus: r = {r} m, valid 0.1676 m ≤ r ≤ 0.6 m") as info:
                 joint_path(path.t, poses, elbow=elbow)
             assert info.value.point == 4
+    # The reason is given for a point too close only: beyond l1 + l2 the elbow plays no part.
+    poses = path.poses.copy()
+    poses[4, :2] = [0.62, 0.1]
+    with pytest.raises(UnreachableError, match=r"valid 0.1676 m ≤ r ≤ 0.6 m$"):
+        joint_path(path.t, poses)
     # On the inner boundary a point is accepted.
     poses = path.poses.copy()
     poses[4, :2] = [0.0, robot.reach[0]]

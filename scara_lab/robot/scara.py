@@ -221,7 +221,8 @@ class Scara:
             r = float(np.sqrt(r2[i]))
             r_min = np.sqrt(self.l1**2 + self.l2**2 + 2 * self.l1 * self.l2 * c2_min)
             why = ""
-            if check_limits and r >= abs(self.l1 - self.l2) and c2_min > -1.0:
+            # Inside the hole the elbow's limit leaves (not beyond l1 + l2): say why.
+            if check_limits and abs(self.l1 - self.l2) <= r < r_min:
                 why = (f" (the elbow's limit of {lim:.4g} rad keeps the tool at least "
                        f"{r_min:.4g} m from the base)")
             raise UnreachableError(
