@@ -1,0 +1,177 @@
+"""What the lessons compute and state, checked here instead of in their assert cells.
+
+The lessons keep in their assert cells the few results a student should see confirmed; the other
+checks they used to make (issue 16: "about 200 assert cells reading like a test suite") moved
+here, each as a test that checks the same thing on the same data.  Every test is named after the
+lesson and the section whose computation it repeats, so a change to a lesson's data shows up here
+as well; numbers a lesson's text states are checked here too.
+
+Independent references as elsewhere: closed forms, scipy, the symbolic derivation, the
+controller files' own readers.
+"""
+
+import numpy as np
+import pytest
+
+import scara_lab as sl
+from scara_lab.course import lessons
+
+ROBOT = sl.Scara()
+PATH = sl.example_path()
+Q = sl.joint_path(PATH.t, PATH.poses, ROBOT)
+
+
+# ====================================================================== 00 · introduction
+def _race_00():
+    """Point-to-point or path motion: six points of one joint, stopping or passing."""
+    q_points = np.array([0.0, 0.5, 1.0, 1.4, 1.9, 2.4])
+    vmax, amax = 1.0, 2.0
+    stepwise = lessons.point_to_point_sequence(q_points, vmax, amax)
+    t_guess = lessons.path_timing(q_points, vmax, amax)
+    through = lessons.fastest_scaling(sl.virtual_point_spline(t_guess, q_points),
+                                      vmax=vmax, amax=amax)
+    return stepwise, through, vmax, amax
+
+
+def test_00_race_both_moves_respect_the_same_limits():
+    stepwise, through, vmax, amax = _race_00()
+    for traj in (stepwise, through):
+        peaks = sl.peak_values(traj)
+        assert peaks["velocity"] <= vmax + 1e-9 and peaks["acceleration"] <= amax + 1e-9
+    # The spline is scaled until a limit is just reached.
+    peaks = sl.peak_values(through)
+    assert max(peaks["velocity"] / vmax, np.sqrt(peaks["acceleration"] / amax)) == \
+        pytest.approx(1.0, abs=1e-9)
+
+
+def test_00_first_taste_the_spline_is_within_the_limits_and_through_the_poses():
+    traj = sl.virtual_point_spline(PATH.t, Q)
+    assert sl.check_limits(traj, ROBOT) == []
+    assert np.allclose(ROBOT.fk(traj(PATH.t)), PATH.poses, atol=1e-12)
+
+
+# ====================================================================== 01 · kinematics
+POSE_01 = np.array([0.30, 0.35, 0.08, 0.5])
+
+
+def test_01_inverse_kinematics_branches_have_the_sign_of_theta2():
+    for elbow, sign in (("right", 1), ("left", -1)):
+        qe = ROBOT.ik(POSE_01, elbow=elbow)
+        assert sign * qe[1] >= 0
+
+
+def test_01_two_elbows_put_the_tool_on_the_same_point():
+    arms = {elbow: lessons.arm_points(ROBOT, ROBOT.ik(POSE_01, elbow=elbow))
+            for elbow in ("right", "left")}
+    assert np.allclose(arms["right"][2], arms["left"][2])
+    assert np.allclose(arms["right"][2], POSE_01[:2])
+    # The elbows are mirror images about the line from the base to the tool.
+    u = POSE_01[:2] / np.linalg.norm(POSE_01[:2])
+    mirror = 2 * np.outer(u, u) - np.eye(2)
+    assert np.allclose(mirror @ arms["right"][1], arms["left"][1])
+
+
+def test_01_workspace_the_outer_radius_and_the_outlines_lie_in_the_reach():
+    reach_in, reach_out = ROBOT.reach
+    assert reach_in == pytest.approx(0.1676, abs=5e-5)
+    assert np.isclose(reach_out, ROBOT.l1 + ROBOT.l2)
+    for elbow in ("right", "left"):
+        xy = ROBOT.workspace_outline(elbow)
+        radius = np.hypot(xy[:, 0], xy[:, 1])
+        assert np.all((radius >= reach_in - 1e-12) & (radius <= reach_out + 1e-12))
+
+
+def test_01_workspace_grid_reachable_points_lie_in_the_reach_and_the_branches_differ():
+    g = np.linspace(-0.62, 0.62, 63)
+    gx, gy = np.meshgrid(g, g)
+    grid = np.stack([gx, gy, np.full_like(gx, 0.1), np.zeros_like(gx)], axis=-1)
+    ok = {elbow: ROBOT.is_reachable(grid, elbow=elbow) for elbow in ("right", "left")}
+    radius = np.hypot(gx, gy)
+    reach_in, reach_out = ROBOT.reach
+    for mask in ok.values():
+        assert np.all((radius[mask] >= reach_in - 1e-9) & (radius[mask] <= reach_out + 1e-9))
+    # The branches overlap but neither covers the other, and they are mirror images about x.
+    assert (ok["right"] & ok["left"]).any()
+    assert (ok["right"] & ~ok["left"]).any() and (ok["left"] & ~ok["right"]).any()
+    assert np.array_equal(ok["right"], ok["left"][::-1, :])
+
+
+def test_01_points_out_of_reach_the_other_messages():
+    with pytest.raises(sl.UnreachableError, match="is outside the stroke"):
+        ROBOT.ik(np.array([0.40, 0.10, 0.30, 0.0]))
+    with pytest.raises(sl.UnreachableError, match=r"theta1 = .* beyond its joint limit"):
+        ROBOT.ik(np.array([-0.45, -0.20, 0.10, 0.0]), elbow="right")
+    with pytest.raises(sl.UnreachableError, match="outside the reachable annulus: r = 0.7 m"):
+        ROBOT.ik(np.array([0.70, 0.00, 0.10, 0.0]))
+    assert issubclass(sl.UnreachableError, ValueError)
+
+
+def test_01_unwrapping_keeps_the_poses_and_the_limits():
+    t_turn = np.linspace(0.0, 2.0, 6)
+    angle = np.linspace(-0.2, 0.6, 6)
+    turning = np.stack([0.45 * np.cos(angle), 0.45 * np.sin(angle), np.full(6, 0.1),
+                        np.linspace(0.0, 5.0, 6)], axis=-1)
+    wrapped = ROBOT.ik(turning, check_limits=False)
+    unwrapped = sl.joint_path(t_turn, turning, ROBOT)
+    assert np.allclose(np.exp(1j * wrapped[:, 3]), np.exp(1j * unwrapped[:, 3]))
+    assert np.allclose(ROBOT.fk(unwrapped), turning)
+    ROBOT.check_joint_limits(unwrapped)
+
+
+# ====================================================================== 02 · point to point
+def test_02_one_joint_three_phases_accelerations_and_peak_speed():
+    D, v, a = 1.2, 1.0, 2.0
+    move = sl.trapezoidal(0.0, D, vmax=v, amax=a)
+    T = D / v + v / a
+    assert np.allclose(move(move.x[:-1], 2), [a, 0.0, -a])
+    assert np.isclose(move(T), D) and np.isclose(sl.peak_values(move)["velocity"][0], v)
+
+
+def test_02_triangular_case_peaks_half_way():
+    D, v, a = 0.3, 1.0, 2.0
+    assert D < v**2 / a
+    tri = sl.trapezoidal(0.0, D, vmax=v, amax=a)
+    T_tri = 2 * np.sqrt(D / a)
+    assert np.isclose(tri(T_tri / 2, 1), np.sqrt(D * a))
+
+
+def _sync_02():
+    q0, qf = Q[0], Q[-1]
+    return q0, qf, sl.trapezoidal(q0, qf, vmax=ROBOT.velocity_limits,
+                                  amax=ROBOT.acceleration_limits)
+
+
+def test_02_synchronised_every_joint_arrives_at_rest_within_the_limits():
+    q0, qf, sync = _sync_02()
+    assert np.allclose(sync(sync.duration), qf) and np.allclose(sync(sync.duration, 1), 0.0)
+    assert sl.check_limits(sync, ROBOT) == []
+
+
+def test_02_synchronised_the_acceleration_times_the_text_states():
+    # "θ1 accelerates for a quarter of a second; θ2, d3 and θ4 need only 2 to 19 ms".
+    _, _, sync = _sync_02()
+    ramp = sl.peak_values(sync)["velocity"] / ROBOT.acceleration_limits
+    assert ramp[0] == pytest.approx(0.25, abs=1e-9)
+    assert np.all((ramp[1:] > 0.0015) & (ramp[1:] < 0.0195))
+    assert np.isclose(ramp[1:].min(), 0.002, atol=5e-4) and np.isclose(ramp[1:].max(), 0.019, atol=5e-4)
+
+
+def test_02_many_points_both_pass_through_within_the_limits():
+    vmax, amax = ROBOT.velocity_limits, ROBOT.acceleration_limits
+    stepwise = lessons.point_to_point_sequence(Q, vmax, amax)
+    arrivals = np.array(stepwise.parameters["arrival_times"])
+    spline = lessons.fastest_scaling(
+        sl.virtual_point_spline(lessons.path_timing(Q, vmax, amax), Q), ROBOT)
+    t_points = np.delete(spline.x, [1, spline.x.size - 2])
+    assert np.allclose(stepwise(arrivals), Q) and np.allclose(spline(t_points), Q)
+    assert sl.check_limits(stepwise, ROBOT) == [] and sl.check_limits(spline, ROBOT) == []
+
+
+@pytest.mark.parametrize("n", [3, 6, 12, 24, 48, 96])
+def test_02_arc_the_stops_cost_leg_by_leg(n):
+    vmax, amax = ROBOT.velocity_limits, ROBOT.acceleration_limits
+    arc = lessons.arc_path(n)
+    q_arc = sl.joint_path(arc.t, arc.poses, ROBOT)
+    p2p = lessons.point_to_point_sequence(q_arc, vmax, amax)
+    legs = sl.minimum_time(np.abs(np.diff(q_arc, axis=0)), vmax, amax).max(axis=1)
+    assert np.isclose(p2p.duration, legs.sum())
