@@ -175,3 +175,54 @@ def test_02_arc_the_stops_cost_leg_by_leg(n):
     p2p = lessons.point_to_point_sequence(q_arc, vmax, amax)
     legs = sl.minimum_time(np.abs(np.diff(q_arc, axis=0)), vmax, amax).max(axis=1)
     assert np.isclose(p2p.duration, legs.sum())
+
+
+# ====================================================================== 03 · cubic splines
+def test_03_one_polynomial_or_many_cubics_both_interpolate():
+    t9 = np.arange(9.0)
+    q9 = np.array([0.0, 0.0, 0.1, 1.0, 1.0, 1.0, 0.9, 0.0, 0.0])
+    poly = np.polynomial.Polynomial.fit(t9, q9, deg=8)
+    assert np.allclose(poly(t9), q9) and np.allclose(sl.natural_spline(t9, q9)(t9), q9)
+
+
+def test_03_counting_free_conditions_of_degrees_one_to_three():
+    assert [lessons.condition_count(6, d)["free"] for d in (1, 2, 3)] == [0, 1, 2]
+    # The text's count: velocity and acceleration at both ends of plain cubics.
+    for n in range(2, 12):
+        c = lessons.condition_count(n, 3)
+        assert c["positions"] + c["continuity"] + 4 == 4 * n - 2 and c["unknowns"] == 4 * n - 4
+
+
+T5 = np.array([0.0, 0.5, 1.5, 2.0, 3.0])
+Q5 = np.array([0.0, 0.4, 1.0, 0.7, 0.2])
+
+
+def test_03_tridiagonal_system_one_row_by_hand():
+    A, b = lessons.natural_system(T5, Q5)
+    dt = np.diff(T5)
+    assert np.allclose(A[1, :3], [dt[1], 2 * (dt[1] + dt[2]), dt[2]])
+    assert np.isclose(b[1], 6 * ((Q5[3] - Q5[2]) / dt[2] - (Q5[2] - Q5[1]) / dt[1]))
+
+
+def test_03_the_library_has_scipys_coefficients():
+    from scipy.interpolate import CubicSpline
+    ours, reference = sl.natural_spline(T5, Q5), CubicSpline(T5, Q5, bc_type="natural")
+    assert np.allclose(ours.c, reference.c, atol=1e-12) and np.allclose(ours.x, reference.x)
+
+
+def test_03_all_joints_share_the_matrix_scipy_agrees():
+    from scipy.interpolate import CubicSpline
+    A, B = lessons.natural_system(PATH.t, Q)
+    M = np.linalg.solve(A, B)
+    assert np.allclose(M, CubicSpline(PATH.t, Q, bc_type="natural")(PATH.t[1:-1], 2), atol=1e-12)
+
+
+def test_03_uncontrolled_ends_the_numbers_the_text_states():
+    from scipy.interpolate import CubicSpline
+    v_nat = sl.natural_spline(PATH.t, Q)(PATH.t[[0, -1]], 1)
+    assert np.all(np.abs(v_nat[0, :2]) > 0.1)
+    # "sets off at about 0.18 rad/s and arrives at about 0.62 rad/s" (θ1)
+    assert np.allclose(v_nat[:, 0], [0.18, 0.62], atol=0.005)
+    # "θ̈1 = +1.03 rad/s² at the start and −3.57 rad/s² at the end" (clamped)
+    a_clamped = CubicSpline(PATH.t, Q, bc_type="clamped")(PATH.t[[0, -1]], 2)[:, 0]
+    assert np.allclose(a_clamped, [1.03, -3.57], atol=0.005)
