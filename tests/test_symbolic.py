@@ -10,12 +10,17 @@ make_interp_spline and a dense coefficient solve in test_splines.py.
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.interpolate import make_interp_spline
 
 from scara_lab import virtual_point_spline
 from scara_lab.course.symbolic import (
     ComparisonRow,
     compare_with_paper,
+    count_conditions,
     derive_system,
+    dominance_margins,
     dt,
     latex,
     markdown_table,
@@ -43,9 +48,12 @@ def expected_disagreements(n, rest_to_rest, superdiagonal="literal"):
     * q_2 and q_{n+1} lack the velocity and acceleration terms: right only at rest;
     * eq. (2) has (t - t_{k+1}) where (t - t_k) belongs;
     * n = 2, 3: every b formula for a row next to a virtual knot uses a
-      virtual position as if it were known.
+      virtual position as if it were known;
+    * the text's "sistema acoplado com infinitas soluções": 4n - 2 conditions for
+      4n - 4 unknowns have no solution in general (its 4n + 4 with the virtual
+      points is right).
     """
-    bad = {"b[1]", f"b[{n}]", "eq(2)"}
+    bad = {"b[1]", f"b[{n}]", "eq(2)", "solutions"}
     if superdiagonal == "literal":
         bad |= {f"A[{i},{i + 1}]" for i in range(1, n - 1)}
     if not rest_to_rest:
@@ -58,7 +66,8 @@ def expected_disagreements(n, rest_to_rest, superdiagonal="literal"):
 def all_entries(n):
     band = [f"A[{i},{j}]" for i in range(1, n + 1) for j in range(i - 1, i + 2) if 1 <= j <= n]
     return band + [f"b[{i}]" for i in range(1, n + 1)] + ["q[2]", f"q[{n + 1}]",
-                                                           "eq(2)", "eq(3)", "eq(4)"]
+                                                           "eq(2)", "eq(3)", "eq(4)",
+                                                           "solutions", "count"]
 
 
 @pytest.mark.parametrize("rest_to_rest", [False, True])
@@ -92,6 +101,8 @@ def test_entry_names_use_paper_indices():
 @pytest.mark.parametrize("rest_to_rest", [False, True])
 def test_agrees_is_the_simplify_criterion(rest_to_rest):
     for r in compare_with_paper(4, rest_to_rest):
+        if r.entry in ("solutions", "count"):          # counts, not formulas: see below
+            continue
         if r.printed is None:
             assert r.agrees is False and r.difference is None
             continue
@@ -356,3 +367,148 @@ def test_printed_source_needs_four_points():
         numeric_system([0.0, 1.0, 2.0], [0.0, 1.0, 2.0], source="printed")
     with pytest.raises(ValueError, match="`source`"):
         numeric_system([0.0, 1.0, 2.0, 3.0], [0.0, 1.0, 2.0, 1.0], source="paper")
+
+
+# ----------------------------------------------------------------- the count: an erratum in the text
+@pytest.mark.parametrize("n", NS)
+def test_the_papers_conditions_over_determine_plain_cubics(n):
+    from scara_lab.course.lessons import condition_count
+
+    plain = count_conditions(n)
+    # Section 2's conditions on n - 1 cubics: interpolation, velocity and acceleration continuity,
+    # velocity and acceleration at both ends: 4n - 2 of them for 4n - 4 coefficients.
+    assert (plain.total, plain.unknowns) == (4 * n - 2, 4 * n - 4)
+    assert plain.rank == 4 * n - 4 and plain.augmented_rank == 4 * n - 3
+    assert plain.solutions == "none"
+    # The same tally as lessons.condition_count (written independently) plus the four end values.
+    c = condition_count(n, 3)
+    assert plain.equations == {"positions": c["positions"], "continuity": c["continuity"], "ends": 4}
+    # Without the end values: 4n - 6 independent equations, two free ("infinitas soluções").
+    free = count_conditions(n, ends=False)
+    assert free.total == free.rank == 4 * n - 6 and free.solutions == "infinitely many"
+    assert free.unknowns - free.rank == c["free"] == 2
+    # Two virtual points: the paper's 4n + 4 equations for 4n + 4 unknowns, one solution.
+    virtual = count_conditions(n, virtual_points=2)
+    assert virtual.total == virtual.unknowns == virtual.rank == 4 * n + 4
+    assert virtual.solutions == "one"
+    vc = condition_count(n, 3, virtual_points=2)
+    assert virtual.equations["positions"] == vc["positions"]
+    assert virtual.equations["continuity"] == vc["continuity"]
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 9])
+def test_over_determined_numerically_no_least_squares_fit(n):
+    # numpy on lessons.continuity_system (dense, written condition by condition): the 4n - 2
+    # rows have full column rank, the right-hand side is not in their span, and the best
+    # least-squares fit misses; dropping the end velocities (the natural spline) makes it square.
+    from scara_lab.course.lessons import continuity_system
+
+    rng = np.random.default_rng(n)
+    t = np.cumsum(rng.uniform(0.2, 1.5, n))
+    y = rng.normal(size=n)
+    A, b, labels = continuity_system(t, y, ends="both", v0=0.4, vf=-0.3, a0=1.0, af=0.5)
+    assert A.shape == (4 * n - 2, 4 * n - 4) == (len(labels), 4 * n - 4)
+    assert np.linalg.matrix_rank(A) == 4 * n - 4
+    assert np.linalg.matrix_rank(np.column_stack([A, b])) == 4 * n - 3
+    x, residual, *_ = np.linalg.lstsq(A, b, rcond=None)
+    assert residual[0] > 1e-6
+    A_nat, _, _ = continuity_system(t, y, ends="natural")
+    assert A_nat.shape == (4 * n - 4, 4 * n - 4) and np.linalg.matrix_rank(A_nat) == 4 * n - 4
+
+
+def test_count_conditions_refuses_one_virtual_point():
+    with pytest.raises(ValueError, match="`virtual_points` must be 0 or 2"):
+        count_conditions(4, virtual_points=1)
+    with pytest.raises(ValueError, match="`virtual_points`"):
+        count_conditions(4, virtual_points=3)
+
+
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_the_count_rows_of_the_errata_table(n):
+    rows = compare_with_paper(n)
+    solutions, count = row(rows, "solutions"), row(rows, "count")
+    assert solutions.printed == sp.oo and solutions.derived == 0 and not solutions.agrees
+    assert solutions.formula == r"\text{infinitas soluções}"
+    assert solutions.note == (f"over-determined: {4 * n - 2} = 4n − 2 conditions, "
+                              f"{4 * n - 4} = 4n − 4 unknowns")
+    assert count.agrees and count.printed == count.derived == sp.Tuple(4 * n + 4, 4 * n + 4)
+    # The table renders both (no difference to show for the count rows).
+    table = markdown_table(rows)
+    assert r"$\text{infinitas soluções}$" in table and "over-determined" in table
+
+
+# ----------------------------------------------------------------- the virtual-point matrix is invertible
+@pytest.mark.parametrize("n", NS)
+def test_the_matrix_is_strictly_dominant_by_columns_for_every_interval(n):
+    # Symbolically, with every Δt_k > 0 (virtual points strictly inside their intervals): each
+    # margin a_jj - Σ ±a_ij of each column is a sum of positive terms.  By rows it is not.
+    columns = dominance_margins(n)
+    assert len(columns) == n and all(m.is_positive is True for col in columns for m in col)
+    rows_ = dominance_margins(n, along="rows")
+    assert not all(m.is_positive is True for r in rows_ for m in r)
+
+
+def test_rows_lose_dominance_when_a_virtual_point_nears_its_neighbour():
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    for fa in (0.5, 0.95):
+        A = numeric_system(t, np.zeros(5), t_virtual=[fa, 3.5]).A
+        d = np.abs(np.diag(A))
+        by_rows = d - (np.abs(A).sum(axis=1) - d)
+        by_columns = d - (np.abs(A).sum(axis=0) - d)
+        assert np.all(by_columns > 0)
+        assert np.all(by_rows > 0) == (fa == 0.5)
+    assert not np.allclose(A, A.T)
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(2, 9), seed=st.integers(0, 2**31),
+       fractions=st.tuples(st.sampled_from([1e-4, 1e-3, 0.05, 0.5, 0.95, 0.999, 1 - 1e-4]),
+                           st.floats(1e-4, 1 - 1e-4)))
+def test_invertible_for_any_virtual_times_inside_their_intervals(n, seed, fractions):
+    rng = np.random.default_rng(seed)
+    h = np.exp(rng.uniform(np.log(0.01), np.log(10.0), n - 1))     # intervals 0.01 s to 10 s
+    t = np.concatenate([[0.0], np.cumsum(h)])
+    y = rng.normal(size=n)
+    v0, vf, a0, af = rng.normal(size=4)
+    fa, fb = sorted(fractions) if n == 2 else rng.permutation(fractions)
+    if n == 2 and not fa < fb:
+        fb = (1 + fa) / 2
+    tv = np.array([t[0] + fa * h[0], t[-2] + fb * h[-1]])
+    s = numeric_system(t, y, v0=v0, vf=vf, a0=a0, af=af, t_virtual=tv)
+    A = s.A
+    d = np.abs(np.diag(A))
+    margin = d - (np.abs(A).sum(axis=0) - d)
+    assert np.all(margin > 0)                                       # strictly dominant by columns
+    sign, _ = np.linalg.slogdet(A)
+    assert sign == 1                                                # det A > 0
+    # Varah's bound for A^T: ||A^-1||_1 <= 1 / min margin, so cond_1(A) <= ||A||_1 / min margin.
+    assert np.linalg.cond(A, 1) <= np.abs(A).sum(axis=0).max() / margin.min() * (1 + 1e-9)
+    # The same spline as scipy's B-spline interpolant on the knots with the two virtual ones:
+    # the Schoenberg-Whitney conditions hold, so make_interp_spline's collocation is regular.
+    knots = np.r_[[t[0]] * 4, tv[0], t[1:-1], tv[1], [t[-1]] * 4]
+    bspl = make_interp_spline(t, y, k=3, t=knots, bc_type=([(1, v0), (2, a0)], [(1, vf), (2, af)]))
+    ours = virtual_point_spline(t, y, v0=v0, vf=vf, a0=a0, af=af, t_virtual=tv)
+    tt = np.linspace(t[0], t[-1], 301)
+    scale = max(1.0, np.abs(bspl(tt)).max())
+    assert np.abs(ours(tt) - bspl(tt)).max() <= 1e-8 * scale
+    assert np.allclose(s.x, ours(ours.x[1:-1], 2), rtol=1e-8, atol=1e-8 * max(1.0, np.abs(s.x).max()))
+
+
+@pytest.mark.parametrize("n", [2, 3, 6])
+def test_schoenberg_whitney_sites_interlace_the_knots(n):
+    # The i-th condition site lies inside the support of the i-th cubic B-spline
+    # (u_i < x_i < u_{i+4}; at a four-fold end knot, x_i = u_i for the three end conditions),
+    # for any virtual times strictly inside their intervals: here at the extremes.
+    t = np.cumsum(np.linspace(0.5, 1.5, n))
+    cases = ((1e-6, 1 - 1e-6), (1 - 1e-6, 1e-6), (0.5, 0.5))
+    if n == 2:                                   # both in the one interval, t_a < t_b
+        cases = ((1e-6, 1 - 1e-6), (0.5 - 1e-6, 0.5 + 1e-6), (0.25, 0.75))
+    for fa, fb in cases:
+        ta, tb = t[0] + fa * (t[1] - t[0]), t[-2] + fb * (t[-1] - t[-2])
+        u = np.r_[[t[0]] * 4, ta, t[1:-1], tb, [t[-1]] * 4]
+        x = np.r_[[t[0]] * 3, t[1:-1], [t[-1]] * 3]
+        assert u.size - 4 == x.size == n + 4                    # B-splines = conditions
+        for i, xi in enumerate(x):
+            inside = u[i] < xi < u[i + 4]
+            at_end = (i < 3 and xi == u[i] == t[0]) or (i >= n + 1 and xi == u[i + 4] == t[-1])
+            assert inside or at_end, (i, xi, u[i], u[i + 4])

@@ -436,9 +436,11 @@ def continuity_system(
     t: Any,
     q: Any,
     degree: int = 3,
-    ends: Literal["natural", "clamped"] | None = None,
+    ends: Literal["natural", "clamped", "both"] | None = None,
     v0: float = 0.0,
     vf: float = 0.0,
+    a0: float = 0.0,
+    af: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
     r"""Every condition on a piecewise polynomial through the path points, as one dense system.
 
@@ -450,14 +452,19 @@ def continuity_system(
         Positions of one joint.
     degree : int
         Degree of each segment's polynomial (1 … 7).
-    ends : {None, "natural", "clamped"}
+    ends : {None, "natural", "clamped", "both"}
         ``None``: only interpolation and continuity (an under-determined
         system whose null space has :func:`condition_count` ``["free"]``
         dimensions).  For cubics, ``"natural"`` adds zero accelerations at
         both ends and ``"clamped"`` adds the end velocities ``v0``, ``vf``;
-        either makes the system square.
+        either makes the system square.  ``"both"`` adds the end velocities
+        *and* accelerations (``v0``, ``a0``, ``vf``, ``af``), the conditions
+        section 2 lists: 4n - 2 rows for 4n - 4 unknowns, an over-determined
+        system with no solution for general data.
     v0, vf : float
-        End velocities for ``ends="clamped"``.
+        End velocities for ``ends="clamped"`` or ``"both"``.
+    a0, af : float
+        End accelerations for ``ends="both"``.
 
     Returns
     -------
@@ -479,7 +486,7 @@ def continuity_system(
     """
     degree = as_int("degree", degree, minimum=1, maximum=7, what="an integer from 1 to 7",
                     whole_floats=True)
-    as_choice("ends", ends, (None, "natural", "clamped"))
+    as_choice("ends", ends, (None, "natural", "clamped", "both"))
     if ends is not None and degree != 3:
         raise ValueError(f"`ends={ends!r}` is defined for cubics only (degree=3), "
                          f"got degree={degree}")
@@ -508,9 +515,11 @@ def continuity_system(
             rhs.append(0.0)
             mark = "'" * order if order < 4 else f"^({order})"
             labels.append(f"P_{k}{mark}(t_{k + 1}) = P_{k + 1}{mark}(t_{k + 1})")
-    if ends is not None:
-        order = 2 if ends == "natural" else 1
-        first, last = (0.0, 0.0) if ends == "natural" else (float(v0), float(vf))
+    imposed = {"natural": [(2, 0.0, 0.0)], "clamped": [(1, v0, vf)],
+               "both": [(1, v0, vf), (2, a0, af)], None: []}[ends]
+    for order, first, last in imposed:
+        first = as_scalar("a0" if order == 2 else "v0", first)
+        last = as_scalar("af" if order == 2 else "vf", last)
         mark = "''" if order == 2 else "'"
         rows.append(_derivative_row(N, degree, 0, 0.0, order))
         rhs.append(first)

@@ -76,7 +76,10 @@ the super-diagonal index typo; ``b_1`` has ``q_1`` where ``q̇_1`` belongs;
 ``b_{n-1}`` and ``b_n`` have the wrong sign on ``q̈_{n+2} Δt_{n+1}²/3``;
 ``b_n`` has ``q_{n+2}`` where ``q̇_{n+2}`` belongs; ``q_2`` and ``q_{n+1}``
 lack their velocity and acceleration terms (right only at rest); eq. (2)
-has ``(t - t_{k+1})`` where ``(t - t_k)`` belongs.  At rest the sign error
+has ``(t - t_{k+1})`` where ``(t - t_k)`` belongs; and the text calls the
+conditions on plain cubics "um sistema acoplado com infinitas soluções" where
+their 4n - 2 equations for 4n - 4 unknowns have none in general (the virtual
+points' 4n + 4 for 4n + 4 is right).  At rest the sign error
 and the virtual-position terms vanish; at rest from and to position zero
 the printed system gives the right numbers
 (``numeric_system(..., source="printed")``).
@@ -94,6 +97,7 @@ Manipulators*, McGraw-Hill, 1996, section 5.2 (the paper's section 2).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Callable, Literal
@@ -115,6 +119,9 @@ __all__ = [
     "SegmentPolynomial",
     "DerivedSystem",
     "derive_system",
+    "dominance_margins",
+    "ConditionCount",
+    "count_conditions",
     "PrintedFormula",
     "printed_system",
     "ComparisonRow",
@@ -413,6 +420,189 @@ def _at_rest(s: DerivedSystem) -> DerivedSystem:
     )
 
 
+def dominance_margins(n: int, along: Literal["columns", "rows"] = "columns"
+                      ) -> tuple[tuple[sp.Expr, ...], ...]:
+    r"""How far each diagonal entry of the derived A exceeds the rest of its column (or row).
+
+    For column ``j`` the margins are ``a_jj - Σ_{i≠j} s_i a_ij`` for every choice
+    of signs ``s_i = ±1`` of the off-diagonal entries of the column: their
+    minimum is ``a_jj - Σ_{i≠j} |a_ij|``, which sympy cannot write without
+    knowing the entries' signs (``a_21 = Δt_2 - Δt_1²/Δt_2`` has either).  The
+    column is strictly dominant exactly when every margin is positive.
+
+    Parameters
+    ----------
+    n : int
+        Number of path points, n ≥ 2.
+    along : {"columns", "rows"}
+        Compare each diagonal entry with its column or with its row.
+
+    Returns
+    -------
+    tuple of tuple of sympy.Expr
+        One tuple of margins per column (row), 1 … n.
+
+    Notes
+    -----
+    Along the columns every margin is a sum of positive terms for every
+    n (``is_positive`` is True): A is strictly diagonally dominant by columns
+    for any virtual times strictly inside their intervals, so ``Aᵀ`` is
+    strictly dominant by rows and A is invertible.  Along the rows it is not:
+    row 2's margin ``2Δt_2 + 2Δt_3 - |Δt_2 - Δt_1²/Δt_2| - Δt_3`` is negative
+    when ``Δt_1² > 3Δt_2² + Δt_2Δt_3`` (the virtual point close to ``t_3``).
+
+    Examples
+    --------
+    >>> from scara_lab.course.symbolic import dominance_margins
+    >>> all(m.is_positive for column in dominance_margins(5) for m in column)
+    True
+    """
+    n = _check_n(n)
+    as_choice("along", along, ("columns", "rows"))
+    A = derive_system(n).A
+    if along == "rows":
+        A = A.T
+    out = []
+    for j in range(n):
+        others = [A[i, j] for i in range(n) if i != j and A[i, j] != 0]
+        margins = []
+        for signs in itertools.product((1, -1), repeat=len(others)):
+            margins.append(sp.expand(A[j, j] - sum(s * a for s, a in zip(signs, others))))
+        out.append(tuple(margins))
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------- counting
+@dataclass(frozen=True)
+class ConditionCount:
+    """The conditions section 2 lists for n path points, counted and ranked.
+
+    Attributes
+    ----------
+    n, virtual_points : int
+        Path points, and extra knots of free position (0 or 2).
+    ends : bool
+        Whether the start and end velocity and acceleration are imposed.
+    unknowns : int
+        Four coefficients per segment.
+    equations : dict
+        ``{"positions": …, "continuity": …, "ends": …}``: each segment meets
+        its path points (a virtual knot only joins its two segments), velocity
+        and acceleration are continuous at every interior knot, and the four
+        end conditions.
+    rank, augmented_rank : int
+        Exact ranks of the coefficient matrix and of the matrix with the
+        right-hand side, for sample data (rational, generic).
+    """
+
+    n: int
+    virtual_points: int
+    ends: bool
+    unknowns: int
+    equations: dict[str, int]
+    rank: int
+    augmented_rank: int
+
+    @property
+    def total(self) -> int:
+        """The number of equations."""
+        return sum(self.equations.values())
+
+    @property
+    def solutions(self) -> str:
+        """``"none"`` (for general data), ``"one"`` or ``"infinitely many"``."""
+        if self.augmented_rank > self.rank:
+            return "none"
+        return "one" if self.rank == self.unknowns else "infinitely many"
+
+
+@lru_cache(maxsize=None)
+def count_conditions(n: int, virtual_points: int = 0, ends: bool = True) -> ConditionCount:
+    r"""Count the paper's conditions on cubics through n points, and solve for their rank.
+
+    Section 2: "são estabelecidas as condições de continuidade de posição,
+    velocidade e aceleração entre segmentos vizinhos [...] e condições
+    iniciais de posição (q_i e q_f), velocidade e aceleração", which "vão
+    resultar num sistema acoplado com infinitas soluções" (a coupled system
+    with infinitely many solutions).  This writes those conditions out as
+    equations in the coefficients of every segment, counts them and computes
+    the ranks exactly (sympy, rational sample data).
+
+    Parameters
+    ----------
+    n : int
+        Number of path points, n ≥ 2.
+    virtual_points : {0, 2}
+        Two knots of free position in the first and last intervals (the
+        virtual points), or none.
+    ends : bool
+        Impose the start and end velocity and acceleration (the paper's
+        initial conditions); without them only interpolation and continuity.
+
+    Returns
+    -------
+    ConditionCount
+
+    Notes
+    -----
+    Without virtual points, n points and n - 1 cubics: 4n - 4 coefficients
+    against ``2(n - 1) + 2(n - 2) + 4 = 4n - 2`` conditions, of full column
+    rank: over-determined, no solution for general data, not infinitely many
+    (those belong to the conditions without the four end values: 4n - 6
+    equations, two free).  Two virtual points add two segments (8
+    coefficients) and 6 conditions (continuity of position, velocity and
+    acceleration at each): the paper's 4n + 4 equations for 4n + 4 unknowns,
+    with one solution.
+
+    Examples
+    --------
+    >>> from scara_lab.course.symbolic import count_conditions
+    >>> c = count_conditions(5)
+    >>> c.total, c.unknowns, c.solutions
+    (18, 16, 'none')
+    >>> count_conditions(5, virtual_points=2).solutions
+    'one'
+    """
+    n = _check_n(n)
+    v = as_int("virtual_points", virtual_points, minimum=0, maximum=2, what="0 or 2")
+    if v == 1:
+        raise ValueError("`virtual_points` must be 0 or 2 (one in the first and one in the last "
+                         "interval), got 1")
+    m = n + v                                        # knots
+    virtual = {2, m - 1} if v else set()
+    coef = [sp.symbols(f"c_{k}_0:4") for k in range(1, m)]       # segment k, local time
+
+    def at(k: int, tau: sp.Expr, order: int) -> sp.Expr:
+        P = sum(c * TAU**i for i, c in enumerate(coef[k - 1]))
+        return sp.diff(P, TAU, order).subs(TAU, tau)
+
+    positions, continuity, end = [], [], []
+    for k in range(1, m):                            # segment k joins knots k and k+1
+        if k not in virtual:
+            positions.append(at(k, 0, 0) - q(k))
+        if k + 1 not in virtual:
+            positions.append(at(k, dt(k), 0) - q(k + 1))
+    for j in sorted(virtual):                        # a virtual knot: its two segments meet
+        positions.append(at(j - 1, dt(j - 1), 0) - at(j, 0, 0))
+    for j in range(2, m):                            # interior knots
+        for order in (1, 2):
+            continuity.append(at(j - 1, dt(j - 1), order) - at(j, 0, order))
+    if ends:
+        end = [at(1, 0, 1) - qd(1), at(1, 0, 2) - qdd(1),
+               at(m - 1, dt(m - 1), 1) - qd(m), at(m - 1, dt(m - 1), 2) - qdd(m)]
+    unknowns = [c for cs in coef for c in cs]
+    A, b = sp.linear_eq_to_matrix(positions + continuity + end, unknowns)
+    # Generic rational sample data: unequal intervals, positions and end values.
+    sample = {dt(k): sp.Rational(k + 2, k + 1) for k in range(1, m)}
+    sample.update({q(k): sp.Integer(k * k - 3 * k) for k in range(1, m + 1)})
+    sample.update({qd(1): 1, qdd(1): -2, qd(m): 3, qdd(m): 5})
+    A_s, b_s = A.subs(sample), b.subs(sample)
+    return ConditionCount(
+        n=n, virtual_points=v, ends=bool(ends), unknowns=len(unknowns),
+        equations={"positions": len(positions), "continuity": len(continuity), "ends": len(end)},
+        rank=A_s.rank(), augmented_rank=A_s.row_join(b_s).rank())
+
+
 # ----------------------------------------------------------------------------- the paper
 @dataclass(frozen=True)
 class PrintedFormula:
@@ -619,6 +809,28 @@ def _eq_rows() -> tuple[ComparisonRow, ...]:
 
 
 @lru_cache(maxsize=None)
+def _count_rows(n: int) -> tuple[ComparisonRow, ...]:
+    """The text's claims about the size of the system, against :func:`count_conditions`."""
+    plain, virtual = count_conditions(n), count_conditions(n, virtual_points=2)
+    number = {"none": sp.S.Zero, "one": sp.S.One, "infinitely many": sp.oo}
+    solutions = number[plain.solutions]
+    return (
+        # "um sistema acoplado com infinitas soluções": the number of solutions printed is ∞.
+        ComparisonRow(
+            "solutions", sp.oo, solutions, solutions == sp.oo,
+            r"\text{infinitas soluções}", None,
+            f"over-determined: {plain.total} = 4n − 2 conditions, {plain.unknowns} = 4n − 4 "
+            f"unknowns"),
+        # "4n + 4 equações para 4n + 4 incógnitas", with the virtual points.
+        ComparisonRow(
+            "count", sp.Tuple(4 * n + 4, 4 * n + 4), sp.Tuple(virtual.total, virtual.unknowns),
+            (virtual.total, virtual.unknowns) == (4 * n + 4, 4 * n + 4)
+            and virtual.solutions == "one",
+            r"(4n + 4,\ 4n + 4)", sp.S.Zero),
+    )
+
+
+@lru_cache(maxsize=None)
 def _compare(n: int, rest_to_rest: bool, superdiagonal: Superdiagonal) -> tuple[ComparisonRow, ...]:
     s = derive_system(n, rest_to_rest)
     printed = printed_system(n, rest_to_rest, superdiagonal)
@@ -657,7 +869,7 @@ def _compare(n: int, rest_to_rest: bool, superdiagonal: Superdiagonal) -> tuple[
             rows.append(ComparisonRow(
                 entry, f.expr, d, ok, f.formula,
                 sp.S.Zero if ok else sp.factor(diff), "; ".join(notes)))
-    return tuple(rows) + _eq_rows()
+    return tuple(rows) + _eq_rows() + _count_rows(n)
 
 
 def compare_with_paper(n: int, rest_to_rest: bool = False,
@@ -677,7 +889,12 @@ def compare_with_paper(n: int, rest_to_rest: bool = False,
     -------
     list of ComparisonRow
         Every entry of the tridiagonal band of A (row by row), b[1] … b[n],
-        q[2], q[n+1], then eq(2), eq(3), eq(4) for a generic segment.  For
+        q[2], q[n+1], then eq(2), eq(3), eq(4) for a generic segment, then
+        the text's two claims about the size of the system (see
+        :func:`count_conditions`): ``"solutions"``, its "infinitas soluções"
+        for the conditions on plain cubics (printed ∞, derived 0: 4n - 2
+        conditions for 4n - 4 unknowns), and ``"count"``, its 4n + 4
+        equations for 4n + 4 unknowns with the virtual points.  For
         n ≥ 4 each entry appears once; for n = 2, 3 an entry claimed by two
         printed formulas appears once per formula.
 
@@ -685,7 +902,7 @@ def compare_with_paper(n: int, rest_to_rest: bool = False,
     --------
     >>> from scara_lab.course.symbolic import compare_with_paper
     >>> sorted({r.entry for r in compare_with_paper(5) if not r.agrees})
-    ['A[1,2]', 'A[2,3]', 'A[3,4]', 'b[1]', 'b[4]', 'b[5]', 'eq(2)', 'q[2]', 'q[6]']
+    ['A[1,2]', 'A[2,3]', 'A[3,4]', 'b[1]', 'b[4]', 'b[5]', 'eq(2)', 'q[2]', 'q[6]', 'solutions']
     """
     return list(_compare(_check_n(n), bool(rest_to_rest), superdiagonal))
 
