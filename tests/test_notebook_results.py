@@ -226,3 +226,87 @@ def test_03_uncontrolled_ends_the_numbers_the_text_states():
     # "θ̈1 = +1.03 rad/s² at the start and −3.57 rad/s² at the end" (clamped)
     a_clamped = CubicSpline(PATH.t, Q, bc_type="clamped")(PATH.t[[0, -1]], 2)[:, 0]
     assert np.allclose(a_clamped, [1.03, -3.57], atol=0.005)
+
+
+# ====================================================================== 05 · natural vs virtual
+def _model_05(**kw):
+    from scara_lab.course.compare import ComparisonModel
+    return ComparisonModel(joint=0, **kw)
+
+
+def test_05_readouts_are_the_packages_exact_peaks_and_limit_checks():
+    from scipy.interpolate import CubicSpline
+    model = _model_05()
+    r = model.result
+    for name, traj in r.trajectories.items():
+        peaks = sl.peak_values(traj)
+        assert np.allclose(r.readouts[name].peak_velocity, peaks["velocity"])
+        assert np.allclose(r.readouts[name].peak_acceleration, peaks["acceleration"])
+        assert list(r.readouts[name].violations) == sl.check_limits(traj, model.robot)
+    nat = r.readouts["natural"]
+    cs = CubicSpline(model.t, model.q[:, 0], bc_type="natural")
+    assert abs(nat.a_start) < 1e-12 and abs(nat.v_start) > 0.05
+    assert np.isclose(nat.v_start, cs(model.t[0], 1))
+
+
+def test_05_what_rest_costs_the_numbers_the_text_states():
+    from scipy.interpolate import CubicSpline
+    model = _model_05()
+    nat, vir = model.result.readouts["natural"], model.result.readouts["virtual"]
+    # "arrives at 0.62 rad/s"; peaks 0.93 (natural) and 4.88 (virtual), "about five times".
+    assert nat.v_end == pytest.approx(0.6174, abs=5e-5)
+    assert nat.peak_acceleration[0] == pytest.approx(0.93, abs=0.005)
+    assert vir.peak_acceleration[0] == pytest.approx(4.88, abs=0.005)
+    assert 4.5 < vir.peak_acceleration[0] / nat.peak_acceleration[0] < 5.5
+    # The clamped spline: at rest without virtual points, θ̈1 = −3.57 at its end, its peak.
+    clamped = CubicSpline(model.t, model.q, bc_type="clamped")
+    assert clamped(model.t[-1], 2)[0] == pytest.approx(-3.57, abs=0.005)
+    assert sl.peak_values(clamped)["acceleration"][0] == pytest.approx(3.57, abs=0.005)
+    # The last virtual point's placement: 6.36 at fb = 0.1, 3.69 at 0.95.
+    for fb, expected in ((0.1, 6.36), (0.3, 5.53), (0.2, 5.91), (0.95, 3.69)):
+        moved = _model_05(virtual_fractions=(0.5, fb)).result.readouts["virtual"]
+        assert moved.peak_acceleration[0] == pytest.approx(expected, abs=0.005), fb
+    # The first one's, seen on θ2: 4.47 at 0.5, 5.81 at 0.9 (θ1 barely moves: its peak is at the end).
+    assert vir.peak_acceleration[1] == pytest.approx(4.47, abs=0.005)
+    moved = _model_05(virtual_fractions=(0.9, 0.5)).result.readouts["virtual"]
+    assert moved.peak_acceleration[1] == pytest.approx(5.81, abs=0.005)
+    assert abs(moved.peak_acceleration[0] - vir.peak_acceleration[0]) < 0.01
+    # best_virtual_points: the edges of its range, 3.69, as with fb = 0.95.
+    best = sl.best_virtual_points(model.t, model.q[:, 0])
+    assert best.parameters["best_virtual_points"]["fractions"] == pytest.approx([0.05, 0.95])
+    assert sl.peak_values(best)["acceleration"][0] == pytest.approx(3.69, abs=0.005)
+
+
+def test_05_where_the_limits_break_the_numbers_the_text_states():
+    model = _model_05()
+    onset = lessons.limit_onset(model, 4, stop=model.t[5])
+    virtual, natural = onset["virtual"], onset["natural"]
+    # "from t[4] ≈ 2.61 s: θ1's acceleration"; "≈ 2.85 s, θ1's end velocity passes 3 rad/s".
+    assert 2.610 < virtual.time < 2.615 and 2.850 < natural.time < 2.855
+    assert (virtual.violations[0].joint, virtual.violations[0].quantity) == (0, "acceleration")
+    assert (natural.violations[0].joint, natural.violations[0].quantity) == (0, "velocity")
+    assert natural.violations[0].time == pytest.approx(3.0)
+    assert np.isclose(model.t[4], 2.4)                        # the model is put back
+    # Just before each onset nothing is broken, just after something is (the bisection's claim).
+    for o in (virtual, natural):
+        for dt_, broken in ((-1e-5, False), (1e-5, True)):
+            model.set_time(4, o.time + dt_)
+            assert bool(model.result.readouts[o.method].violations) == broken
+    # "at 2.84 s it breaks none; at 2.95 s both break several".
+    model.set_time(4, 2.84)
+    assert not model.result.readouts["natural"].violations and model.result.readouts["virtual"].violations
+    model.set_time(4, 2.95)
+    assert all(len(r.violations) >= 2 for r in model.result.readouts.values())
+
+
+def test_05_limit_onset_refuses_bad_input_and_reports_a_method_that_never_breaks():
+    model = _model_05()
+    with pytest.raises(ValueError, match="`stop` = 3.5 s must lie between the neighbours of point 4"):
+        lessons.limit_onset(model, 4, stop=3.5)
+    with pytest.raises(ValueError, match="`index` 9 is out of range"):
+        lessons.limit_onset(model, 9, stop=3.0)
+    with pytest.raises(ValueError, match="`model` must be"):
+        lessons.limit_onset(object(), 4, stop=3.0)
+    # Moving t[4] back towards t[3] only lengthens the last interval: nothing breaks.
+    calm = lessons.limit_onset(model, 4, stop=2.0, steps=10)
+    assert all(np.isnan(o.time) and o.violations == () for o in calm.values())

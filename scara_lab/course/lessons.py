@@ -1,10 +1,11 @@
-r"""Small numeric helpers for the course's first notebooks (00–03).
+r"""Small numeric helpers for the course's notebooks (00–03, 05).
 
 Each function makes one step of a lecture computable and testable, so that
 the notebooks stay thin: the arm's drawing points and a law-of-cosines
 inverse kinematics (notebook 01), a sequence of point-to-point moves that
 stops at every path point and the fastest uniform time scaling (notebook 02),
-and the spline's equations written out as dense matrices (notebook 03).
+the spline's equations written out as dense matrices (notebook 03), and
+where moving a path point in time first breaks a limit (notebook 05).
 
 The matrices here are assembled *independently* of
 :mod:`scara_lab.trajectories.natural` and :mod:`scara_lab.trajectories.virtual_points`
@@ -16,18 +17,20 @@ Like the rest of the core, this module never imports matplotlib.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .._validate import (as_choice, as_finite_array, as_instance, as_int, as_path_values,
-                         as_per_joint, as_scalar, as_times)
+from .._validate import (as_choice, as_finite_array, as_index, as_instance, as_int,
+                         as_path_values, as_per_joint, as_scalar, as_times)
 from ..robot.path import PathPoints
 from ..trajectories.point_to_point import trapezoidal
 from ..robot.scara import Elbow, Scara, as_robot
 from ..trajectories import Trajectory
-from ..trajectories.timing import peak_values, time_scaled
+from ..trajectories.timing import LimitViolation, peak_values, time_scaled
+from .compare import ComparisonModel
 
 __all__ = [
     "arm_points",
@@ -40,6 +43,8 @@ __all__ = [
     "natural_system",
     "continuity_system",
     "condition_count",
+    "LimitOnset",
+    "limit_onset",
 ]
 
 
@@ -570,3 +575,106 @@ def condition_count(n: int, degree: int = 3, virtual_points: int = 0) -> dict[st
     continuity = (degree - 1) * (n - 2 + v)
     return {"segments": segments, "unknowns": unknowns, "positions": positions,
             "continuity": continuity, "free": unknowns - positions - continuity}
+
+
+# ====================================================================== notebook 05
+@dataclass(frozen=True)
+class LimitOnset:
+    """Where moving one path point in time first makes a method break a limit.
+
+    Attributes
+    ----------
+    method : str
+        The registered method.
+    time : float
+        The first time of the moved point at which the method breaks a limit
+        (within ``tol``); NaN when it breaks none in the range searched.
+    violations : tuple of LimitViolation
+        What it breaks there (just past ``time``).
+    """
+
+    method: str
+    time: float
+    violations: tuple[LimitViolation, ...]
+
+
+def limit_onset(model: ComparisonModel, index: int, stop: float, *, steps: int = 120,
+                tol: float = 1e-6) -> dict[str, LimitOnset]:
+    """Move path point ``index`` from its time towards ``stop``: where each method first breaks a limit.
+
+    The comparison model's methods are recomputed (all four joints, the
+    model's end conditions and virtual points) with point ``index`` at
+    ``steps`` times between its own and ``stop``, ``stop`` excluded; for each
+    method the first time with a violation (:func:`scara_lab.check_limits`,
+    exact) is then narrowed down by bisection to ``tol``.  The model is put
+    back as it was.
+
+    Parameters
+    ----------
+    model : ComparisonModel
+        The comparison (notebook 05's app's model).
+    index : int
+        The path point to move.
+    stop : float
+        Where to stop, in s (excluded: usually the neighbour's time).
+    steps : int
+        Grid of the first search.
+    tol : float
+        Width of the final bracket, in s.
+
+    Returns
+    -------
+    dict
+        ``{method: LimitOnset}`` in the model's order of methods.
+
+    Raises
+    ------
+    ValueError
+        A bad index, a ``stop`` that makes the times cross a neighbour, or a
+        bad ``steps`` or ``tol``.
+    """
+    as_instance("model", model, ComparisonModel, "a scara_lab.course.compare.ComparisonModel")
+    index = as_index("`index`", index, model.n_points)
+    stop = as_scalar("stop", stop, unit="s")
+    steps = as_int("steps", steps, minimum=2, what="an integer ≥ 2")
+    tol = as_scalar("tol", tol, positive=True, unit="s")
+    start = float(model.t[index])
+    t = model.t
+    neighbours = t[index - 1] if index > 0 else -np.inf, t[index + 1] if index + 1 < t.size else np.inf
+    if not neighbours[0] < stop < neighbours[1] and stop not in neighbours:
+        raise ValueError(f"`stop` = {stop:g} s must lie between the neighbours of point {index} "
+                         f"({neighbours[0]:g} s and {neighbours[1]:g} s), or be one of them")
+
+    def broken(value: float) -> dict[str, tuple[LimitViolation, ...]]:
+        readouts = model.set_time(index, value).readouts
+        return {name: tuple(r.violations) for name, r in readouts.items()}
+
+    try:
+        at_start = broken(start)
+        grid = start + (stop - start) * np.arange(1, steps) / steps
+        found: dict[str, tuple[float, float]] = {}
+        previous = start
+        for value in grid:
+            for name, v in broken(value).items():
+                if name not in found and v and not at_start[name]:
+                    found[name] = (previous, value)
+            previous = value
+        out = {}
+        for name in at_start:
+            if at_start[name]:
+                out[name] = LimitOnset(name, start, at_start[name])
+                continue
+            if name not in found:
+                out[name] = LimitOnset(name, float("nan"), ())
+                continue
+            good, bad = found[name]
+            while abs(bad - good) > tol:
+                middle = 0.5 * (good + bad)
+                if broken(middle)[name]:
+                    bad = middle
+                else:
+                    good = middle
+            out[name] = LimitOnset(name, float(bad), broken(bad)[name])
+        return out
+    finally:
+        model.set_time(index, start)
