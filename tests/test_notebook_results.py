@@ -310,3 +310,14 @@ def test_05_limit_onset_refuses_bad_input_and_reports_a_method_that_never_breaks
     # Moving t[4] back towards t[3] only lengthens the last interval: nothing breaks.
     calm = lessons.limit_onset(model, 4, stop=2.0, steps=10)
     assert all(np.isnan(o.time) and o.violations == () for o in calm.values())
+
+
+# ====================================================================== 06 · teach-in
+def test_06_the_pipeline_without_the_mouse_rest_to_rest_and_the_limits_readout():
+    from scara_lab.course.teach import TeachInModel
+    model = TeachInModel(method="virtual")
+    r = model.result
+    assert np.allclose(r.trajectory(r.t[[0, -1]], 1), 0, atol=1e-12)
+    assert list(r.violations) == sl.check_limits(r.trajectory, model.robot)
+    assert np.allclose(r.peak_velocity, sl.peak_values(r.trajectory)["velocity"])
+    assert np.allclose(r.peak_acceleration, sl.peak_values(r.trajectory)["acceleration"])
