@@ -321,3 +321,93 @@ def test_06_the_pipeline_without_the_mouse_rest_to_rest_and_the_limits_readout()
     assert list(r.violations) == sl.check_limits(r.trajectory, model.robot)
     assert np.allclose(r.peak_velocity, sl.peak_values(r.trajectory)["velocity"])
     assert np.allclose(r.peak_acceleration, sl.peak_values(r.trajectory)["acceleration"])
+
+
+# ====================================================================== 07 · controller files
+@pytest.fixture(scope="module")
+def files_07(tmp_path_factory):
+    out = tmp_path_factory.mktemp("lesson07")
+    traj = sl.scale_to_limits(sl.virtual_point_spline(PATH.t, Q), ROBOT)
+    return (traj, sl.write_reference_file(out / "pick.ref", traj),
+            sl.write_coefficient_file(out / "pick.coef", traj), out)
+
+
+def test_07_the_trajectory_to_send_is_already_within_the_limits(files_07):
+    traj, *_ = files_07
+    assert traj.duration == 3.0 and sl.check_limits(traj, ROBOT) == []
+    assert np.allclose(traj(PATH.t), Q, atol=1e-12)
+
+
+def test_07_inside_the_reference_file(files_07):
+    import zlib
+    traj, ref_file, _, _ = files_07
+    raw_lines = ref_file.read_bytes().splitlines(keepends=True)
+    n_header = sum(line.startswith(b"#") for line in raw_lines)
+    header = dict(line[2:].decode().rstrip("\n").split(": ", 1) for line in raw_lines[:n_header])
+    data = np.loadtxt(ref_file)
+    assert data.shape == (3001, 8) == (int(header["rows"]), len(header["columns"].split()))
+    assert {len(line) for line in raw_lines[n_header:]} == {8 * 20}       # 8 × 19 characters + a blank
+    assert f"{zlib.crc32(b''.join(raw_lines[:n_header - 1])):08x}" == header["header_crc32"]
+    assert np.abs(data[0, 4:]).max() < 1e-12                              # the start at rest
+
+
+def test_07_inside_the_coefficient_file(files_07):
+    traj, _, coef_file, _ = files_07
+    rows = np.loadtxt(coef_file)
+    assert rows.shape == (7, 17)
+    assert np.allclose(rows[:, 16], [0.3, 0.3, 0.6, 0.6, 0.6, 0.3, 0.3])
+    assert np.isclose(rows[:, 16].sum(), 3.0)
+    assert np.allclose(rows[0, :16].reshape(4, 4)[:, 3], Q[0])          # a0: the first point
+
+
+def test_07_sizes_grow_by_1000_lines_a_second_and_the_coefficients_stay(files_07):
+    from scara_lab.course.helpers import layout_sizes
+    traj, _, _, out = files_07
+    sizes = layout_sizes(traj, [3.0, 6.0, 15.0, 30.0, 60.0], out)
+    for s in sizes:
+        assert s.reference_rows == 1000 * s.duration + 1
+    assert max(s.coefficient_bytes for s in sizes) - min(s.coefficient_bytes for s in sizes) < 16
+    assert sizes[-1].reference_bytes > 2000 * sizes[-1].coefficient_bytes
+    # The summary's numbers: 480 kB and 9.6 MB against 3.7 kB.
+    assert sizes[0].reference_bytes == pytest.approx(480e3, rel=0.01)
+    assert sizes[-1].reference_bytes == pytest.approx(9.6e6, rel=0.01)
+    assert sizes[0].coefficient_bytes == pytest.approx(3.7e3, rel=0.05)
+
+
+def test_07_reading_is_verifying(files_07, tmp_path):
+    traj, ref_file, coef_file, _ = files_07
+    ref = sl.read_reference_file(ref_file, ROBOT)
+    back = sl.read_coefficient_file(coef_file, ROBOT)
+    t = np.linspace(0.0, 3.0, 3001)
+    assert ref.rows == 3001 and ref.dt == 1e-3 and ref.method == "virtual"
+    assert np.array_equal(back(t), traj(t)) and np.allclose(back.virtual_times, traj.virtual_times)
+    too_fast = sl.write_coefficient_file(tmp_path / "too_fast.coef", sl.time_scaled(traj, 0.5))
+    assert sl.read_coefficient_file(too_fast).duration == 1.5            # without a robot: valid
+
+
+def test_07_the_command_line(files_07, tmp_path):
+    import subprocess
+    import sys
+    traj, *_ = files_07
+    csv = tmp_path / "pick.csv"
+    np.savetxt(csv, np.column_stack([PATH.t, PATH.poses]), fmt="%.12g", delimiter=",",
+               header="t,x,y,z,phi", comments="")
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "scara_lab", *map(str, args)],
+                              capture_output=True, text=True, timeout=60)
+
+    planned = cli("plan", csv, "--method", "virtual", "--out", tmp_path / "cli")
+    assert planned.returncode == 0 and len(list((tmp_path / "cli").iterdir())) == 2
+    bare = sl.write_reference_file(tmp_path / "bare.ref", traj, bare=True)
+    from scara_lab.course.helpers import change_digit
+    change_digit(bare, tmp_path / "bare_digit.ref", 1501, field=0, digit=4)
+    unreachable = tmp_path / "unreachable.csv"
+    unreachable.write_text("t,x,y,z,phi\n0,0.45,-0.2,0.02,0\n1,0.9,0.0,0.1,0\n")
+    bad, far = cli("verify", tmp_path / "bare_digit.ref"), cli("plan", unreachable, "--out",
+                                                              tmp_path / "nowhere")
+    for failed in (bad, far):
+        assert failed.returncode != 0 and "Traceback" not in failed.stderr
+        assert len(failed.stderr.strip().splitlines()) == 1
+    assert "line 1501" in bad.stderr
+    assert not (tmp_path / "nowhere").exists() or not any((tmp_path / "nowhere").iterdir())
