@@ -411,3 +411,86 @@ def test_07_the_command_line(files_07, tmp_path):
         assert len(failed.stderr.strip().splitlines()) == 1
     assert "line 1501" in bad.stderr
     assert not (tmp_path / "nowhere").exists() or not any((tmp_path / "nowhere").iterdir())
+
+
+# ====================================================================== 08 · the robot's side
+@pytest.fixture(scope="module")
+def workstation_08(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("lesson08")
+    splines = {"virtual": sl.virtual_point_spline(PATH.t, Q), "natural": sl.natural_spline(PATH.t, Q)}
+    for name, traj in splines.items():
+        sl.write_reference_file(folder / f"pick_{name}.ref", traj)
+        sl.write_coefficient_file(folder / f"pick_{name}.coef", traj)
+    return folder, splines
+
+
+def test_08_both_splines_are_within_the_limits(workstation_08):
+    _, splines = workstation_08
+    assert all(sl.check_limits(traj, ROBOT) == [] for traj in splines.values())
+
+
+def test_08_transfer_errors_name_the_file_and_the_cause(workstation_08, tmp_path):
+    folder, _ = workstation_08
+    with sl.serve(folder, host="127.0.0.1", port=0) as server:
+        with pytest.raises(sl.TransferError) as missing:
+            sl.fetch("127.0.0.1", server.port, "no_such_file.ref", tmp_path)
+        port = server.port
+    assert missing.value.filename == "no_such_file.ref" and "not found" in missing.value.cause
+    with pytest.raises(sl.TransferError) as stopped:
+        sl.fetch("127.0.0.1", port, "pick_virtual.ref", tmp_path / "late.ref", timeout=0.2, retries=1)
+    assert "timeout" in stopped.value.cause and not (tmp_path / "late.ref").exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_08_the_controllers_tasks_send_the_whole_trajectory(workstation_08):
+    from scara_lab.robot_side.controller import CONTROL_PERIOD
+    folder, _ = workstation_08
+    with sl.serve(folder, host="127.0.0.1") as server:
+        run = sl.execute(server.url("pick_virtual.coef"), ROBOT)
+    kinds = [e.kind for e in run.events]
+    assert kinds[0] == "a-fetch" and "f-end" in kinds and run.fault is None
+    k0 = int(round(run.trajectory_start / CONTROL_PERIOD))
+    assert np.count_nonzero(~np.isnan(run.q_ref[k0:, 0])) == 3001         # 3 s at 1 ms, both ends
+    assert np.allclose(run.q_ref[k0 + 3000], Q[-1], atol=1e-12)          # the last point
+
+
+def test_08_natural_against_virtual_the_jump_and_the_start_error(workstation_08):
+    from scara_lab.robot_side.controller import CONTROL_PERIOD
+    folder, splines = workstation_08
+    runs = {name: sl.execute(folder / f"pick_{name}.ref", ROBOT) for name in splines}
+    jump, start_error = {}, {}
+    for name, r in runs.items():
+        k0 = int(round(r.trajectory_start / CONTROL_PERIOD))
+        jump[name] = r.qd_ref[k0] - r.qd_ref[k0 - 1]
+        start_error[name] = r.max_following_error(r.trajectory_start, r.trajectory_start + 0.05)
+    assert np.abs(splines["natural"](PATH.t[0], 1)).max() > 0.5
+    assert np.abs(jump["virtual"]).max() < 1e-3
+    assert start_error["natural"][1] > 3 * start_error["virtual"][1]     # θ2: several times
+    assert 3e-3 < start_error["natural"][1] < 5e-3                       # "about 4 mrad"
+    assert all(r.completed for r in runs.values())
+
+
+def test_08_a_seized_joint_the_supervisors_stop(workstation_08):
+    folder, _ = workstation_08
+    seized = sl.execute(folder / "pick_virtual.coef", ROBOT, faults=[sl.BlockedJoint(0, 1.0)])
+    injected = seized.events_of("injected")[0]
+    assert seized.fault.kind == "f-fault"
+    assert 0 < seized.fault.time - injected.time < 0.2
+    after_stop = seized.time > seized.stopped_at
+    assert after_stop.any()
+    sent = np.count_nonzero(~np.isnan(seized.q_ref[:, 0]))
+    assert f"after {sent} references" in seized.events_of("f-uninstall")[0].message
+    assert np.abs(seized.qd[-1]).max() < 1e-2                            # at rest at the end
+
+
+def test_08_soft_gains_the_quill_sags_five_times_further(workstation_08):
+    folder, _ = workstation_08
+    soft_gains = sl.default_gains().scaled(0.2)
+    soft = sl.execute(folder / "pick_virtual.coef", ROBOT, gains=soft_gains, stop="brake")
+    dyn = sl.ScaraDynamics(robot=ROBOT)
+    sag = {label: dyn.quill_mass * dyn.gravity / g.kp[2]
+           for label, g in (("default", sl.default_gains(dyn)), ("soft", soft_gains))}
+    assert np.isclose(sag["soft"], 5 * sag["default"])
+    assert sag["default"] == pytest.approx(1.25e-3, abs=5e-6)         # "about 1.25 mm"
+    assert soft.trajectory_start < soft.fault.time < soft.trajectory_start + 1.0
+    assert np.isnan(soft.q_ref[soft.time > soft.stopped_at]).all()
