@@ -494,3 +494,77 @@ def test_08_soft_gains_the_quill_sags_five_times_further(workstation_08):
     assert sag["default"] == pytest.approx(1.25e-3, abs=5e-6)         # "about 1.25 mm"
     assert soft.trajectory_start < soft.fault.time < soft.trajectory_start + 1.0
     assert np.isnan(soft.q_ref[soft.time > soft.stopped_at]).all()
+
+
+# ====================================================================== 09 · beyond the two splines
+def _hermite_09():
+    velocities = np.full((PATH.t.size, 4), np.nan)
+    velocities[2] = [-0.2, 0.35, 0.0, 0.7]
+    velocities[3] = [-0.3, 0.25, 0.0, 0.6]
+    points = sl.PathPoints(PATH.t, PATH.poses, velocities)
+    q = sl.joint_path(points.t, points.poses, ROBOT)
+    qd, _ = sl.robot.path.joint_conditions(points, q, ROBOT)
+    return velocities, q, sl.plan_trajectory(points.t, q, "hermite", ROBOT, qd=qd)
+
+
+def test_09_imposed_velocities_by_differences_of_fk_and_against_scipy():
+    from scipy.interpolate import CubicHermiteSpline
+    velocities, q, hermite = _hermite_09()
+    for i in (2, 3):
+        dt = 1e-6
+        moved = (ROBOT.fk(hermite(PATH.t[i] + dt)) - ROBOT.fk(hermite(PATH.t[i] - dt))) / (2 * dt)
+        assert np.allclose(moved, velocities[i], atol=1e-5)
+    ref = CubicHermiteSpline(PATH.t, q, hermite(PATH.t, 1))
+    tt = np.linspace(PATH.t[0], PATH.t[-1], 1001)
+    assert np.allclose(hermite(tt), ref(tt), atol=1e-12)
+
+
+def test_09_the_heuristic_rule_by_hand_interpolates_with_its_velocities():
+    t_hand = np.array([0.0, 1.0, 3.0, 4.0, 6.0, 7.0])
+    q_hand = np.array([0.0, 2.0, 6.0, 6.0, 2.0, 3.0])
+    heuristic = sl.plan_trajectory(t_hand, q_hand, "heuristic")
+    assert np.allclose(heuristic(t_hand, 1), sl.heuristic_velocities(t_hand, q_hand), atol=1e-12)
+    assert np.allclose(heuristic(t_hand), q_hand, atol=1e-12)
+
+
+def test_09_quintics_against_bpoly_rest_to_rest():
+    from scipy.interpolate import BPoly
+    from scara_lab.trajectories.quintic import quintic_hermite_coefficients
+    assert np.allclose(quintic_hermite_coefficients(0.2, -0.5, 1.5, 1.1, 0.8, -2.0, 0.7)[3:],
+                       [0.75, -0.5, 0.2])                               # c2 = q̈0/2, c1, c0
+    quintic = sl.plan_trajectory(PATH.t, Q, "quintic", ROBOT)
+    v_pts, a_pts = quintic(PATH.t, 1), quintic(PATH.t, 2)
+    bp = BPoly.from_derivatives(PATH.t, np.stack([Q, v_pts, a_pts], axis=1))
+    tt = np.linspace(PATH.t[0], PATH.t[-1], 1001)
+    assert np.allclose(quintic(tt), bp(tt), atol=1e-12) and np.allclose(quintic(tt, 3), bp(tt, 3), atol=1e-8)
+    assert np.allclose(v_pts[[0, -1]], 0.0) and np.allclose(a_pts[[0, -1]], 0.0)
+
+
+def test_09_parabolic_blends_on_the_zigzag():
+    from scara_lab.course.characteristics import continuity_class
+    from scara_lab.trajectories.blends import parabolic_blend_timing
+    t_zig = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    q_zig = np.array([0.0, 1.0, 0.2, 1.2, 1.2])
+    blends = sl.parabolic_blends(t_zig, q_zig, qdd_max=4.0)
+    timing = parabolic_blend_timing(t_zig, q_zig, qdd_max=4.0)
+    assert np.isclose(timing.line_velocities[1], (0.2 - 1.0) / 1.0)       # through points 1 and 2
+    assert np.isclose(timing.blend_durations[2], abs(1.0 - (-0.8)) / 4.0)
+    assert np.allclose(blends(t_zig[[0, -1]]), q_zig[[0, -1]]) and np.allclose(blends(t_zig[[0, -1]], 1), 0.0)
+    tz = np.linspace(0.0, 4.0, 2001)
+    assert np.abs(blends(tz, 2)).max() <= 4.0 + 1e-12 and continuity_class(blends) == 1
+
+
+def test_09_parabolic_blends_on_the_path_run_at_the_limits():
+    blends_path = sl.plan_trajectory(PATH.t, Q, "parabolic_blends", ROBOT)
+    assert np.allclose(sl.peak_values(blends_path)["acceleration"], ROBOT.acceleration_limits)
+    assert np.allclose(blends_path(PATH.t[[0, -1]]), Q[[0, -1]])
+
+
+def test_09_every_method_the_jumps_of_the_table():
+    from scara_lab.course.characteristics import method_summaries
+    summary = {r.name: r for r in method_summaries(PATH.t, Q, robot=ROBOT)}
+    for name in ("natural", "virtual", "quintic"):
+        assert summary[name].acceleration_jump.max() < 1e-9
+    assert summary["heuristic"].acceleration_jump[0] > 0.5
+    assert summary["parabolic_blends"].acceleration_jump[0] > 1.0
+    assert summary["parabolic_blends"].distance_from_points > 1e-4
