@@ -568,3 +568,79 @@ def test_09_every_method_the_jumps_of_the_table():
     assert summary["heuristic"].acceleration_jump[0] > 0.5
     assert summary["parabolic_blends"].acceleration_jump[0] > 1.0
     assert summary["parabolic_blends"].distance_from_points > 1e-4
+
+
+# ====================================================================== 10 · how fast
+JERK_LIMITS_10 = np.array([150.0, 250.0, 60.0, 400.0])
+
+
+@pytest.fixture(scope="module")
+def answers_10():
+    t_wish = PATH.t / 4
+    wish = sl.virtual_point_spline(t_wish, Q)
+    return {
+        "t_wish": t_wish, "wish": wish,
+        "uniform": sl.scale_to_limits(wish, ROBOT),
+        "lengths": sl.fastest_timing(t_wish, Q, ROBOT, fix_virtual=True),
+        "free": sl.fastest_timing(t_wish, Q, ROBOT),
+        "smooth": sl.fastest_timing(t_wish, Q, ROBOT, jerk_limits=JERK_LIMITS_10),
+    }
+
+
+def test_10_optimal_lengths_keep_the_points_their_order_and_the_rest(answers_10):
+    lengths = answers_10["lengths"]
+    t_points = lengths.x[~np.isin(lengths.x, lengths.virtual_times)]
+    assert np.allclose(lengths(t_points), Q, atol=1e-12) and np.all(np.diff(t_points) > 0)
+    ends = lengths.x[[0, -1]]
+    assert np.allclose(lengths(ends, 1), 0.0) and np.allclose(lengths(ends, 2), 0.0)
+
+
+def test_10_free_virtual_points_are_faster_and_the_jerk_limits_hold(answers_10):
+    free, smooth, lengths = answers_10["free"], answers_10["smooth"], answers_10["lengths"]
+    assert free.duration <= lengths.duration
+    assert sl.check_limits(smooth, ROBOT, jerk_limits=JERK_LIMITS_10) == []
+    assert sl.peak_values(free)["jerk"].max() > 3 * JERK_LIMITS_10.max()
+
+
+def test_10_side_by_side_every_spline_answer_is_within_the_limits(answers_10):
+    from scara_lab.trajectories import fastest
+    for name, tol in (("uniform", 1e-12), ("lengths", 0.0), ("free", 0.0), ("smooth", 0.0)):
+        u = fastest.limit_usage(answers_10[name], ROBOT)
+        assert max(u["velocity"].max(), u["acceleration"].max()) <= 1.0 + tol, name
+        assert sl.check_limits(answers_10[name], ROBOT) == [], name
+    # The table's percentages: −36 %, −41 %, −39 % against uniform scaling.
+    uniform = answers_10["uniform"].duration
+    for name, saved in (("lengths", 0.36), ("free", 0.41), ("smooth", 0.39)):
+        assert 1 - answers_10[name].duration / uniform == pytest.approx(saved, abs=0.005), name
+
+
+def test_10_toppra_the_exact_trajectory_is_its_own_output(answers_10):
+    import logging
+    import toppra as ta
+    from scara_lab.trajectories import fastest
+    logging.getLogger("toppra").setLevel(logging.ERROR)
+    geometric = fastest.GeometricPath(answers_10["wish"])
+    limits = [ta.constraint.JointVelocityConstraint(np.c_[-ROBOT.velocity_limits, ROBOT.velocity_limits]),
+              ta.constraint.JointAccelerationConstraint(
+                  np.c_[-ROBOT.acceleration_limits, ROBOT.acceleration_limits])]
+    instance = ta.algorithm.TOPPRA(limits, geometric, parametrizer="ParametrizeConstAccel")
+    out = instance.compute_trajectory(0, 0)
+    grid = instance.problem_data
+    topp = fastest.retime_path(geometric, grid.gridpoints, grid.sd_vec)
+    ts = np.linspace(0.0, out.duration, 2001)
+    assert np.allclose(topp(ts), out(ts), atol=1e-9)
+    assert np.allclose(topp(ts, 2), out(ts, 2), atol=1e-7)
+    assert (np.abs(topp(0.0, 2)) / ROBOT.acceleration_limits).max() < 1e-9     # from rest, too
+
+
+def test_10_every_retimable_method_is_exactly_within_the_limits(answers_10):
+    from scara_lab.trajectories import fastest
+    for name in fastest.retimable_methods():
+        best = sl.fastest_timing(answers_10["t_wish"], Q, ROBOT, method=name)
+        assert sl.check_limits(best, ROBOT) == [], name
+
+
+def test_10_every_answer_starts_at_rest_with_zero_acceleration(answers_10):
+    for name in ("uniform", "lengths", "free", "smooth"):
+        traj = answers_10[name]
+        assert np.abs(traj(traj.x[0], 2)).max() / ROBOT.acceleration_limits.max() < 1e-9, name
