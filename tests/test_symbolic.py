@@ -470,9 +470,9 @@ def test_invertible_for_any_virtual_times_inside_their_intervals(n, seed, fracti
     t = np.concatenate([[0.0], np.cumsum(h)])
     y = rng.normal(size=n)
     v0, vf, a0, af = rng.normal(size=4)
-    fa, fb = sorted(fractions) if n == 2 else rng.permutation(fractions)
-    if n == 2 and not fa < fb:
-        fb = (1 + fa) / 2
+    fa, fb = rng.permutation(fractions)
+    if n == 2:               # both in the one interval, t_a in its first half and t_b in its second
+        fa, fb = 0.5 * fa, 0.5 + 0.5 * fb
     tv = np.array([t[0] + fa * h[0], t[-2] + fb * h[-1]])
     s = numeric_system(t, y, v0=v0, vf=vf, a0=a0, af=af, t_virtual=tv)
     A = s.A
