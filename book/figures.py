@@ -108,7 +108,7 @@ def errata_table(n: int = 5) -> Figure:
     columns = (("entry", 0.01), ("printed as", 0.085), ("printed", 0.19),
                ("derived (correct)", 0.48), ("printed − derived", 0.79))
     row = 0.78                                      # inches per row
-    height = 1.0 + row * len(rows)
+    height = 1.3 + row * len(rows)                  # title, headings, rows, a margin below
     fig = Figure(figsize=(17.0, height))
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_axis_off()
