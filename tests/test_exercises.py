@@ -5,7 +5,10 @@ stubs from the committed student versions, so the tests check what a
 student gets.  Each checker is also held against an independent reference:
 the virtual-point reference system against the library's spline and the
 sympy derivation of :mod:`scara_lab.course.symbolic`, the checkers' expected
-values against scipy.
+values against scipy (the Hermite coefficients against ``CubicHermiteSpline``),
+the heuristic rule against a hand-worked table, the blend timing against the
+defining properties of Craig's construction, and the design exercise's
+optimum against uniform scaling and the exact limit check.
 """
 
 from __future__ import annotations
@@ -76,7 +79,8 @@ def test_instructor_solution_scores_full_marks(name, capsys):
     func = notebook_functions(INSTRUCTOR / sheet(name))[name]
     result = checker(name)(func)
     assert result.passed and result.points == result.max_points == ex.EXERCISES[name].max_points
-    assert result.cases >= (5 if name == "tune_gains" else 20)     # each a simulated run
+    # Fewer where each case is a simulated run (tune_gains) or a minimum-time solve (choose_times).
+    assert result.cases >= {"tune_gains": 5, "choose_times": 9}.get(name, 20)
     out = capsys.readouterr().out.strip().splitlines()
     assert len(out) == 1 and "passed" in out[0] and name in out[0], out
 
@@ -106,6 +110,11 @@ def _some_arguments(name: str) -> dict:
                                   t_virtual=np.array([0.5, 1.5]), m_virtual=np.zeros(2)),
         "verify_reference_file": dict(path="reference.txt"),
         "tune_gains": dict(path="reference.txt", bound=np.full(4, 1e-3)),
+        "hermite_coefficients": dict(q0=0.0, qd0=0.0, q1=1.0, qd1=0.0, h=1.0),
+        "computed_velocities": dict(t=t, q=q),
+        "blend_timing": dict(t=t, q=q, qdd_max=10.0),
+        "choose_times": dict(t=t, q=np.tile(q[:, None], 4) * [1, 1, 0.1, 1] + [0, 0, 0.05, 0],
+                             vmax=np.ones(4), amax=np.ones(4)),
     }[name]
 
 
@@ -419,6 +428,183 @@ def _tg_far_too_high(path, bound):
     return J * 1500.0**2, 2 * 1500.0 * J
 
 
+# Sheet 5: one Hermite segment, the heuristic rule, parabolic blends.
+def _hc_lowest_first(q0, qd0, q1, qd1, h):
+    return _solution("hermite_coefficients")(q0, qd0, q1, qd1, h)[::-1]
+
+
+def _hc_normalised(q0, qd0, q1, qd1, h):
+    """The cubic in normalised time s = tau / h, from 0 to 1."""
+    q0, qd0, q1, qd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, q1, qd1))
+    return np.array([2 * (q0 - q1) + h * (qd0 + qd1), 3 * (q1 - q0) - h * (2 * qd0 + qd1),
+                     h * qd0, q0])
+
+
+def _hc_h_forgotten(q0, qd0, q1, qd1, h):
+    return _solution("hermite_coefficients")(q0, qd0, q1, qd1, 1.0)
+
+
+def _hc_velocities_without_h(q0, qd0, q1, qd1, h):
+    q0, qd0, q1, qd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, q1, qd1))
+    return np.array([(2 * (q0 - q1) + qd0 + qd1) / h**3, (3 * (q1 - q0) - 2 * qd0 - qd1) / h**2,
+                     qd0, q0])
+
+
+def _hc_velocities_swapped(q0, qd0, q1, qd1, h):
+    """b = (3 s - qd0 - 2 qd1) / h: the two velocities of b exchanged (a, c, d right)."""
+    a, b, _, d = _solution("hermite_coefficients")(q0, qd1, q1, qd0, h)
+    return np.array([a, b, np.asarray(qd0, dtype=float) + 0 * a, d])
+
+
+def _hc_one_joint_only(q0, qd0, q1, qd1, h):
+    """Written for numbers: float() of an array of four raises."""
+    return _solution("hermite_coefficients")(float(q0), float(qd0), float(q1), float(qd1), h)
+
+
+def _cv_rule(t, q, v0, vf, test):
+    v = np.diff(np.asarray(q, float)) / np.diff(np.asarray(t, float))
+    qd = np.empty(len(q))
+    qd[1:-1] = np.where(test(v[:-1], v[1:]), 0.0, (v[:-1] + v[1:]) / 2)
+    qd[0], qd[-1] = v0, vf
+    return qd
+
+
+def _cv_product_test(t, q, v0=0.0, vf=0.0):
+    return _cv_rule(t, q, v0, vf, lambda a, b: a * b < 0)
+
+
+def _cv_no_sign_test(t, q, v0=0.0, vf=0.0):
+    return _cv_rule(t, q, v0, vf, lambda a, b: np.zeros(a.shape, bool))
+
+
+def _cv_averaged_ends(t, q, v0=0.0, vf=0.0):
+    qd = _solution("computed_velocities")(t, q, v0, vf)
+    v = np.diff(q) / np.diff(t)
+    qd[0], qd[-1] = (v0 + v[0]) / 2, (vf + v[-1]) / 2
+    return qd
+
+
+def _cv_slopes_at_the_ends(t, q, v0=0.0, vf=0.0):
+    v = np.diff(q) / np.diff(t)
+    return _solution("computed_velocities")(t, q, v[0], v[-1])
+
+
+def _cv_differences(t, q, v0=0.0, vf=0.0):
+    return _solution("computed_velocities")(np.arange(len(t), dtype=float), q, v0, vf)
+
+
+def _cv_central_difference(t, q, v0=0.0, vf=0.0):
+    qd = _solution("computed_velocities")(t, q, v0, vf)
+    central = (q[2:] - q[:-2]) / (t[2:] - t[:-2])
+    qd[1:-1] = np.where(qd[1:-1] == 0, 0.0, central)
+    return qd
+
+
+def _bt_by_hand(t, q, qdd_max, slip):
+    """Craig's timing with a known slip, written here (the checker's own reference is refused
+    while the check runs); raises where the instructor's solution does."""
+    _solution("blend_timing")(t, q, qdd_max)
+    t, q, a = np.asarray(t, float), np.asarray(q, float), float(qdd_max)
+    n, dt, dq = len(t), np.diff(t), np.diff(q)
+    tb = np.zeros(n)
+    if n == 2:
+        if slip == "two as ends":
+            tb[:] = dt[0] - np.sqrt(dt[0] ** 2 - 2 * abs(dq[0]) / a)
+        else:
+            tb[:] = dt[0] / 2 - np.sqrt(dt[0] ** 2 / 4 - abs(dq[0]) / a)
+        return tb, np.array([t[0] + tb[0]])
+    v = dq / dt
+    for k, end in ((0, 0), (n - 2, n - 1)):
+        if slip == "ends centred":
+            tb[end] = abs(v[k]) / a
+        else:
+            tb[end] = dt[k] - np.sqrt(dt[k] ** 2 - 2 * abs(dq[k]) / a)
+            if slip != "slope lines":
+                v[k] = dq[k] / (dt[k] - tb[end] / 2)
+    tb[1:-1] = np.abs(np.diff(v)) / a
+    starts = t[:-1] + tb[:-1] / 2
+    starts[0] = t[0] + (tb[0] / 2 if slip in ("first centred", "ends centred") else tb[0])
+    if slip == "interior whole":
+        starts[1:] = t[1:-1] + tb[1:-1]
+    return tb, starts
+
+
+def _bt_ends_centred(t, q, qdd_max):
+    return _bt_by_hand(t, q, qdd_max, "ends centred")
+
+
+def _bt_first_blend_centred(t, q, qdd_max):
+    return _bt_by_hand(t, q, qdd_max, "first centred")
+
+
+def _bt_interior_lines_late(t, q, qdd_max):
+    return _bt_by_hand(t, q, qdd_max, "interior whole")
+
+
+def _bt_end_lines_at_the_slope(t, q, qdd_max):
+    return _bt_by_hand(t, q, qdd_max, "slope lines")
+
+
+def _bt_two_points_as_ends(t, q, qdd_max):
+    return _bt_by_hand(t, q, qdd_max, "two as ends")
+
+
+def _bt_never_refuses(t, q, qdd_max):
+    try:
+        return _solution("blend_timing")(t, q, qdd_max)
+    except ValueError:
+        n = len(t)
+        return np.full(n, np.nan), np.full(n - 1, np.nan)
+
+
+# Sheet 6: the design exercise.
+def _robot_of(vmax, amax):
+    return sl.Scara(velocity_limits=vmax, acceleration_limits=amax)
+
+
+def _point_times(traj):
+    return traj.x[~np.isin(traj.x, traj.virtual_times)]
+
+
+def _ct_given_times(t, q, vmax, amax, virtual=False):
+    return (t, (0.5, 0.5)) if virtual else t
+
+
+def _ct_uniform_scaling(t, q, vmax, amax, virtual=False):
+    times = _point_times(sl.scale_to_limits(sl.virtual_point_spline(t, q), _robot_of(vmax, amax)))
+    return (times, (0.5, 0.5)) if virtual else times
+
+
+def _ct_every_knot(t, q, vmax, amax, virtual=False):
+    knots = sl.scale_to_limits(sl.virtual_point_spline(t, q), _robot_of(vmax, amax)).x
+    return (knots, (0.5, 0.5)) if virtual else knots
+
+
+def _ct_over_by_a_hair(t, q, vmax, amax, virtual=False):
+    out = _solution("choose_times")(t, q, vmax, amax, virtual)
+    times = out[0] if virtual else out
+    times = times[0] + (times - times[0]) * (1 - 1e-5)
+    return (times, out[1]) if virtual else times
+
+
+def _ct_virtual_points_at_the_ends(t, q, vmax, amax, virtual=False):
+    out = _solution("choose_times")(t, q, vmax, amax, virtual)
+    return (out[0], (0.0, 1.0)) if virtual else out
+
+
+def _ct_virtual_points_left_in_the_middle(t, q, vmax, amax, virtual=False):
+    times = _solution("choose_times")(t, q, vmax, amax, False)
+    return (times, (0.5, 0.5)) if virtual else times
+
+
+def _ct_trapezoid_per_interval(t, q, vmax, amax, virtual=False):
+    rest = sl.minimum_time(np.abs(np.diff(q, axis=0)), vmax, amax).max(axis=1)
+    guess = np.concatenate([[0.0], np.cumsum(rest)])
+    times = _point_times(sl.scale_to_limits(sl.virtual_point_spline(guess, q),
+                                            _robot_of(vmax, amax)))
+    return (times, (0.5, 0.5)) if virtual else times
+
+
 WRONG = [
     # (exercise, wrong answer, a phrase of the hint it must get, parts that may still pass)
     ("ik", "wrong elbow", "other elbow branch"),
@@ -452,6 +638,31 @@ WRONG = [
     ("tune_gains", _tg_damping_without_inertia, "inertias differ"),
     ("tune_gains", _tg_same_for_every_joint, "outside [0.5, 2]"),
     ("tune_gains", _tg_far_too_high, "peak torque"),
+    ("hermite_coefficients", _hc_lowest_first, "highest power first"),
+    ("hermite_coefficients", _hc_normalised, "normalised time s = τ/h"),
+    ("hermite_coefficients", _hc_h_forgotten, "duration h = 1"),
+    ("hermite_coefficients", _hc_velocities_without_h, "miss a factor h"),
+    ("hermite_coefficients", _hc_velocities_swapped, "the two velocities the wrong way round"),
+    ("hermite_coefficients", _hc_one_joint_only, "four joints at once"),
+    ("computed_velocities", _cv_product_test, "`v_k * v_{k+1} < 0` lets a zero slope through"),
+    ("computed_velocities", _cv_no_sign_test, "where the path turns back"),
+    ("computed_velocities", _cv_averaged_ends, "the ends are not averaged"),
+    ("computed_velocities", _cv_slopes_at_the_ends, "not the slopes of the first and last"),
+    ("computed_velocities", _cv_differences, "not of slopes"),
+    ("computed_velocities", _cv_central_difference, "central difference"),
+    ("blend_timing", _bt_ends_centred, "not centred on their points like the others"),
+    ("blend_timing", _bt_first_blend_centred, "the first linear part starts too early"),
+    ("blend_timing", _bt_interior_lines_late, "centred on their points: a segment's line"),
+    ("blend_timing", _bt_end_lines_at_the_slope, "they are steeper"),
+    ("blend_timing", _bt_two_points_as_ends, "both blends share the one segment"),
+    ("blend_timing", _bt_never_refuses, "Raise ValueError instead of returning NaN"),
+    ("choose_times", _ct_given_times, "or all of time at once with sl.scale_to_limits"),
+    ("choose_times", _ct_uniform_scaling, "uniform scaling"),
+    ("choose_times", _ct_every_knot, "the two virtual points included"),
+    ("choose_times", _ct_over_by_a_hair, "the check is exact, from the coefficients"),
+    ("choose_times", _ct_virtual_points_at_the_ends, "between 0.05 and 0.95"),
+    ("choose_times", _ct_virtual_points_left_in_the_middle, "the virtual points are the other half"),
+    ("choose_times", _ct_trapezoid_per_interval, "the segments where no limit is active can be"),
 ]
 
 
@@ -522,6 +733,109 @@ def test_move_duration_reference_is_the_trapezoids_peak_speeds():
         sl.trapezoidal(q0, qf, robot.velocity_limits, robot.acceleration_limits, duration=0.99 * T)
 
 
+def test_hermite_reference_is_scipys_cubic_hermite_spline():
+    from scipy.interpolate import CubicHermiteSpline
+    from scara_lab.exercises._per_point import SEED_HERMITE, _hermite_parts
+    from scara_lab.exercises._framework import case_rng
+    sol = _solution("hermite_coefficients")
+    for part in _hermite_parts(case_rng(None, SEED_HERMITE)):
+        for case in part.cases:
+            kw = case.kwargs
+            ref = CubicHermiteSpline([0.0, kw["h"]], np.stack([np.asarray(kw["q0"]), kw["q1"]]),
+                                     np.stack([np.asarray(kw["qd0"]), kw["qd1"]])).c[:, 0]
+            np.testing.assert_allclose(case.expected, ref, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(sol(**kw), ref, rtol=1e-12, atol=1e-12)
+
+
+def test_heuristic_rule_against_the_hand_worked_table():
+    # Notebook 09's table: slopes 2, 2, 0, -2, 1 around the points 1 ... 4.
+    t = np.array([0.0, 1.0, 3.0, 4.0, 6.0, 7.0])
+    q = np.array([0.0, 2.0, 6.0, 6.0, 2.0, 3.0])
+    expected = [0.0, 2.0, 0.0, 0.0, 0.0, 0.0]
+    np.testing.assert_array_equal(_solution("computed_velocities")(t, q), expected)
+    np.testing.assert_array_equal(sl.heuristic_velocities(t, q), expected)
+    # A rising path: the means, and the imposed ends; two points: the ends only.
+    t, q = np.array([0.0, 1.0, 3.0, 3.5]), np.array([0.0, 1.0, 2.0, 4.0])
+    np.testing.assert_allclose(_solution("computed_velocities")(t, q, 0.3, -0.2),
+                               [0.3, 0.75, 2.25, -0.2])
+    np.testing.assert_allclose(_solution("computed_velocities")(t[:2], q[:2], 0.3, -0.2),
+                               [0.3, -0.2])
+
+
+def test_blend_reference_has_the_defining_properties_of_craigs_construction():
+    """From the expected timing alone: rest at both ends, each line through its points at
+    their times, each via blend |Δv| / a long and centred, each line starting as a blend ends."""
+    from scara_lab.exercises._per_point import SEED_BLENDS, _blend_parts
+    from scara_lab.exercises._framework import case_rng
+    checked = 0
+    for part in _blend_parts(case_rng(None, SEED_BLENDS)):
+        for case in part.cases:
+            if case.expects_error:
+                with pytest.raises(ValueError):
+                    _solution("blend_timing")(**case.kwargs)
+                continue
+            t, q, a = case.kwargs["t"], case.kwargs["q"], case.kwargs["qdd_max"]
+            tb, starts = case.expected
+            n = t.size
+            assert np.all(tb >= 0) and np.all(np.diff(t) >= 0)
+            if n == 2:         # the trapezoid: velocity a tb reached, held between the blends
+                np.testing.assert_allclose(a * tb[0] * (t[1] - t[0] - tb[0]), abs(q[1] - q[0]))
+                np.testing.assert_allclose(tb[0], tb[1])
+                continue
+            # The first line starts at rest plus a whole blend: velocity a tb_0, position
+            # q_0 + a tb_0²/2, and reaches q_1 at t_1; the last one mirrors it.
+            v_first = np.sign(q[1] - q[0]) * a * tb[0]
+            np.testing.assert_allclose(q[0] + np.sign(q[1] - q[0]) * a * tb[0] ** 2 / 2
+                                       + v_first * (t[1] - t[0] - tb[0]), q[1], atol=1e-9)
+            v_last = np.sign(q[-1] - q[-2]) * a * tb[-1]
+            np.testing.assert_allclose(q[-1] - np.sign(q[-1] - q[-2]) * a * tb[-1] ** 2 / 2
+                                       - v_last * (t[-1] - t[-2] - tb[-1]), q[-2], atol=1e-9)
+            v = np.concatenate([[v_first], np.diff(q)[1:-1] / np.diff(t)[1:-1], [v_last]])
+            np.testing.assert_allclose(tb[1:-1], np.abs(np.diff(v)) / a, atol=1e-12)
+            np.testing.assert_allclose(starts[0], t[0] + tb[0])
+            np.testing.assert_allclose(starts[1:], t[1:-1] + tb[1:-1] / 2)
+            # And the library's trajectory has its breakpoints exactly there.
+            traj = sl.parabolic_blends(t, q, a)
+            assert np.all(np.min(np.abs(traj.x[:, None] - starts[None, :]), axis=0) < 1e-9)
+            np.testing.assert_allclose(_solution("blend_timing")(t, q, a)[0], tb, atol=1e-12)
+            checked += 1
+    assert checked >= 20
+
+
+def test_design_cases_are_fair_and_their_optimum_exact():
+    """Uniform scaling of each case's times is clearly slower than the optimum; the optimum
+    meets every limit exactly; the instructor's answer keeps every limit; the optimum is kept."""
+    from scara_lab.exercises import _fastest
+    from scara_lab.exercises._framework import case_rng
+    parts = _fastest._parts(case_rng(None, _fastest.SEED_TIMES))
+    cached = len(_fastest._OPTIMA)
+    assert _fastest._parts(case_rng(None, _fastest.SEED_TIMES)) and \
+        len(_fastest._OPTIMA) == cached                    # drawn again: nothing solved again
+    sol = _solution("choose_times")
+    for case in [c for p in parts for c in p.cases]:
+        kw = case.kwargs
+        robot = _robot_of(kw["vmax"], kw["amax"])
+        best = sl.fastest_timing(kw["t"], kw["q"], robot, fix_virtual=not kw["virtual"])
+        assert sl.check_limits(best, robot) == []
+        assert best.duration == pytest.approx(case.expected.optimum, rel=1e-12)
+        uniform = sl.scale_to_limits(sl.virtual_point_spline(kw["t"], kw["q"]), robot)
+        assert uniform.duration >= 1.12 * best.duration
+        out = sol(**kw)
+        times, fractions = out if kw["virtual"] else (out, (0.5, 0.5))
+        mine = sl.virtual_point_spline(times, kw["q"], t_virtual=[
+            times[0] + fractions[0] * (times[1] - times[0]),
+            times[-2] + fractions[1] * (times[-1] - times[-2])])
+        assert sl.check_limits(mine, robot) == []
+        assert mine.duration <= 1.05 * best.duration
+
+
+def test_the_design_solution_passes_on_other_cases_too():
+    # The grader draws its cases from a secret seed: the instructor's answer must not depend
+    # on the student's default cases.
+    result = ex.check_choose_times(_solution("choose_times"), seed=2024, quiet=True)
+    assert result.passed, result.message
+
+
 # ----------------------------------------------------------------------------- release
 def test_committed_student_versions_are_what_release_writes(tmp_path):
     written = rel.release(tmp_path, INSTRUCTOR, log=lambda _line: None)
@@ -561,7 +875,7 @@ def test_student_versions_hold_no_solution(path):
             assert cell.outputs == [] and cell.execution_count is None
             ast.parse(cell.source)
             stubs += "raise NotImplementedError" in cell.source
-            calls = re.findall(r"\bcheck_\w+\(", cell.source)
+            calls = re.findall(r"(?<![\w.])check_\w+\(", cell.source)
             if calls:   # check cells may raise in a student version: Run All goes on past them
                 assert "raises-exception" in cell.metadata.get("tags", [])
     assert stubs == len(student.metadata["scara_lab"]["exercises"])
@@ -717,15 +1031,49 @@ def _sc_verify(path):
     sl.read_reference_file(path)
 
 
+def _sc_hermite(q0, qd0, q1, qd1, h):
+    from scara_lab.trajectories import hermite
+    return hermite.cubic_hermite_coefficients(q0, qd0, q1, qd1, h)
+
+
+def _sc_hermite_scipy(q0, qd0, q1, qd1, h):
+    from scipy.interpolate import CubicHermiteSpline
+    return CubicHermiteSpline([0.0, h], [q0, q1], [qd0, qd1]).c[:, 0]
+
+
+def _sc_computed_velocities(t, q, v0=0.0, vf=0.0):
+    return sl.heuristic_velocities(t, q, v0, vf)
+
+
+def _sc_blend_timing(t, q, qdd_max):
+    from scara_lab.trajectories.blends import parabolic_blend_timing
+    timing = parabolic_blend_timing(t, q, qdd_max)
+    return timing.blend_durations, timing.linear_starts
+
+
+def _sc_choose_times(t, q, vmax, amax, virtual=False):
+    best = sl.fastest_timing(t, q, _robot_of(vmax, amax), fix_virtual=not virtual)
+    times = _point_times(best)
+    return (times, best.parameters["fastest"]["virtual_fractions"]) if virtual else times
+
+
 SHORTCUTS = [("ik", _sc_ik, "Scara.ik"),
              ("move_duration", _sc_move_duration, "scara_lab.minimum_time"),
              ("natural_accelerations", _sc_natural, "scara_lab.natural_spline"),
              ("virtual_positions", _sc_virtual_positions, "scara_lab.virtual_point_spline"),
              ("virtual_system", _sc_virtual_system, "scara_lab.course.symbolic.numeric_system"),
-             ("verify_reference_file", _sc_verify, "scara_lab.read_reference_file")]
+             ("verify_reference_file", _sc_verify, "scara_lab.read_reference_file"),
+             ("hermite_coefficients", _sc_hermite,
+              "scara_lab.trajectories.hermite.cubic_hermite_coefficients"),
+             ("hermite_coefficients", _sc_hermite_scipy, "scipy.interpolate.CubicHermiteSpline"),
+             ("computed_velocities", _sc_computed_velocities, "scara_lab.heuristic_velocities"),
+             ("blend_timing", _sc_blend_timing,
+              "scara_lab.trajectories.blends.parabolic_blend_timing"),
+             ("choose_times", _sc_choose_times, "scara_lab.fastest_timing")]
 
 
-@pytest.mark.parametrize("name, func, shown", SHORTCUTS, ids=[n for n, _, _ in SHORTCUTS])
+@pytest.mark.parametrize("name, func, shown", SHORTCUTS,
+                         ids=[f"{n}-{f.__name__.strip('_')}" for n, f, _ in SHORTCUTS])
 def test_a_library_shortcut_scores_zero_in_the_students_session(name, func, shown, capsys):
     result = checker(name)(func, quiet=True, raise_on_fail=False)
     assert result.points == 0 and result.max_points == ex.EXERCISES[name].max_points

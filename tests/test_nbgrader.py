@@ -24,7 +24,6 @@ from scara_lab.exercises.grade import grade
 from scara_lab.exercises.release import student_version
 
 ROOT = Path(__file__).resolve().parents[1]
-SHEET = "ex01_kinematics_and_timing"
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.slow]
 
@@ -38,6 +37,47 @@ IK = '''def ik(x, y, l1, l2, elbow="right"):
 MOVE = '''def move_duration(q0, qf, vmax, amax):
     return float(np.max(np.abs(np.subtract(qf, q0)) / vmax))
 '''
+# Sheet 5: Hermite coefficients right (4 of 4); the sign test written as a product, which lets
+# a zero slope through (3 of 4); blends that never refuse a short segment (4 of 5).
+HERMITE = '''def hermite_coefficients(q0, qd0, q1, qd1, h):
+    q0, qd0, q1, qd1 = (np.asarray(v, dtype=float) for v in (q0, qd0, q1, qd1))
+    s = (q1 - q0) / h
+    return np.array([(qd0 + qd1 - 2 * s) / h**2, (3 * s - 2 * qd0 - qd1) / h, qd0, q0])
+'''
+VELOCITIES = '''def computed_velocities(t, q, v0=0.0, vf=0.0):
+    v = np.diff(q) / np.diff(t)
+    qd = np.empty(len(q))
+    qd[1:-1] = np.where(v[:-1] * v[1:] < 0, 0.0, (v[:-1] + v[1:]) / 2)
+    qd[0], qd[-1] = v0, vf
+    return qd
+'''
+BLENDS = '''def blend_timing(t, q, qdd_max):
+    t, q, a = np.asarray(t, float), np.asarray(q, float), float(qdd_max)
+    n, dt, dq = len(t), np.diff(t), np.diff(q)
+    tb = np.zeros(n)
+    with np.errstate(invalid="ignore"):
+        if n == 2:
+            tb[:] = dt[0] / 2 - np.sqrt(dt[0] ** 2 / 4 - abs(dq[0]) / a)
+            return tb, np.array([t[0] + tb[0]])
+        v = dq / dt
+        for k, end in ((0, 0), (n - 2, n - 1)):
+            tb[end] = dt[k] - np.sqrt(dt[k] ** 2 - 2 * abs(dq[k]) / a)
+            v[k] = dq[k] / (dt[k] - tb[end] / 2)
+    tb[1:-1] = np.abs(np.diff(v)) / a
+    starts = t[:-1] + tb[:-1] / 2
+    starts[0] = t[0] + tb[0]
+    return tb, starts
+'''
+
+#: Sheet → (its filled-in functions by grade_id, the points each exercise must get).
+SHEETS = {
+    "ex01_kinematics_and_timing": ({"ik": IK, "move_duration": MOVE},
+                                   {"ik": 6, "move_duration": 0}),
+    "ex05_hermite_and_blends": ({"hermite_coefficients": HERMITE,
+                                 "computed_velocities": VELOCITIES, "blend_timing": BLENDS},
+                                {"hermite_coefficients": 4, "computed_velocities": 3,
+                                 "blend_timing": 4}),
+}
 
 
 def nbgrader(course: Path, *args: str) -> subprocess.CompletedProcess:
@@ -50,8 +90,10 @@ def nbgrader(course: Path, *args: str) -> subprocess.CompletedProcess:
     return done
 
 
-@pytest.fixture(scope="module")
-def course(tmp_path_factory):
+@pytest.fixture(scope="module", params=list(SHEETS))
+def course(request, tmp_path_factory):
+    sheet = request.param
+    fills, _ = sheetS[sheet]
     course = tmp_path_factory.mktemp("course")
     (course / "nbgrader_config.py").write_text(
         "c = get_config()\n"
@@ -59,49 +101,49 @@ def course(tmp_path_factory):
         "c.ClearSolutions.code_stub = {'python': '# YOUR CODE HERE\\n"
         "raise NotImplementedError(\"write your code here\")'}\n"
         "c.Execute.timeout = 120\n", encoding="utf-8")
-    source = course / "source" / "ex01"
+    assignment = sheet[:4]
+    source = course / "source" / assignment
     source.mkdir(parents=True)
-    shutil.copy(ROOT / "instructor" / f"{SHEET}.ipynb", source)
-    nbgrader(course, "generate_assignment", "ex01", "--force")
-    released = nbformat.read(course / "release" / "ex01" / f"{SHEET}.ipynb", as_version=4)
+    shutil.copy(ROOT / "instructor" / f"{sheet}.ipynb", source)
+    nbgrader(course, "generate_assignment", assignment, "--force")
+    released = nbformat.read(course / "release" / assignment / f"{sheet}.ipynb", as_version=4)
 
     # A student fills in the solution cells (nbgrader's own, with its checksums) and submits.
-    filled = nbformat.read(course / "release" / "ex01" / f"{SHEET}.ipynb", as_version=4)
+    filled = nbformat.read(course / "release" / assignment / f"{sheet}.ipynb", as_version=4)
     for cell in filled.cells:
         grade_id = cell.metadata.get("nbgrader", {}).get("grade_id")
-        if grade_id == "ik":
-            cell.source = IK
-        elif grade_id == "move_duration":
-            cell.source = MOVE
-    submitted = course / "submitted" / "alice" / "ex01"
+        if grade_id in fills:
+            cell.source = fills[grade_id]
+    submitted = course / "submitted" / "alice" / assignment
     submitted.mkdir(parents=True)
-    nbformat.write(filled, submitted / f"{SHEET}.ipynb")
-    nbgrader(course, "autograde", "ex01", "--force")
+    nbformat.write(filled, submitted / f"{sheet}.ipynb")
+    nbgrader(course, "autograde", assignment, "--force")
 
     from nbgrader.api import Gradebook
     with Gradebook(f"sqlite:///{course / 'gradebook.db'}") as gb:
-        nb = gb.find_submission_notebook(SHEET, "ex01", "alice")
+        nb = gb.find_submission_notebook(sheet, assignment, "alice")
         points = {g.name: (g.score, g.max_score) for g in nb.grades}
 
     ours_folder = course / "ours"
     ours_folder.mkdir()
-    nbformat.write(filled, ours_folder / f"alice_{SHEET}.ipynb")
+    nbformat.write(filled, ours_folder / f"alice_{sheet}.ipynb")
     ours = grade(ours_folder, None, timeout=60, cell_timeout=30, log=None)[0]
-    return released, points, {r["exercise"]: r for r in ours.rows}
+    return sheet, released, points, {r["exercise"]: r for r in ours.rows}
 
 
 def test_nbgrader_writes_the_student_version_release_writes(course):
-    released, _, _ = course
-    ours = student_version(nbformat.read(ROOT / "instructor" / f"{SHEET}.ipynb", as_version=4))
+    sheet, released, _, _ = course
+    ours = student_version(nbformat.read(ROOT / "instructor" / f"{sheet}.ipynb", as_version=4))
     assert [c.source for c in released.cells] == [c.source for c in ours.cells]
     assert [c.cell_type for c in released.cells] == [c.cell_type for c in ours.cells]
 
 
 def test_nbgrader_autograde_gives_the_points_our_grader_gives(course):
-    _, points, ours = course
-    assert set(points) == {"check_ik", "check_move_duration"}
-    for name in ("ik", "move_duration"):
+    sheet, _, points, ours = course
+    _, expected = SHEETS[sheet]
+    assert set(points) == {f"check_{name}" for name in expected}
+    for name, want in expected.items():
         score, max_score = points[f"check_{name}"]
         assert max_score == EXERCISES[name].max_points == ours[name]["max_points"]
         assert score == ours[name]["points"], (name, score, ours[name]["message"])
-    assert ours["ik"]["points"] == 6 and ours["move_duration"]["points"] == 0
+        assert ours[name]["points"] == want, ours[name]["message"]

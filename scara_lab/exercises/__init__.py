@@ -22,6 +22,14 @@ The exercises (:data:`EXERCISES`; sheet, points):
   controller file (sheet 3, 5)
 - ``check_tune_gains``: ``tune_gains(path, bound)``, PD gains for a following-error
   bound on the simulated robot (sheet 4, 5)
+- ``check_hermite_coefficients``: ``hermite_coefficients(q0, qd0, q1, qd1, h)``, the
+  four coefficients of one cubic from ``(q, q̇)`` at both ends (sheet 5, 4)
+- ``check_computed_velocities``: ``computed_velocities(t, q, v0, vf)``, the heuristic
+  velocity rule (sheet 5, 4)
+- ``check_blend_timing``: ``blend_timing(t, q, qdd_max)``, the blend durations and the
+  starts of the linear parts of parabolic blends (sheet 5, 5)
+- ``check_choose_times``: ``choose_times(t, q, vmax, amax, virtual)``, a design exercise:
+  times (and virtual points) within 5 % of the fastest timing, no limit broken (sheet 6, 6)
 
 The cases are random but fixed (``seed=`` draws another set), so a failing
 case stays the same while the student works on it.  Each exercise declares
@@ -44,9 +52,11 @@ The instructor versions (``instructor/``) hold the solutions between
 """
 
 from ._control import check_tune_gains
+from ._fastest import check_choose_times
 from ._files import check_verify_reference_file
 from ._framework import CheckResult, ExerciseFailed
 from ._kinematics import check_ik, check_move_duration
+from ._per_point import check_blend_timing, check_computed_velocities, check_hermite_coefficients
 from ._registry import EXERCISES, NOTEBOOKS, Exercise, Shortcut
 from ._splines import check_natural_accelerations, check_virtual_positions, check_virtual_system
 
@@ -64,4 +74,8 @@ __all__ = [
     "check_virtual_positions",
     "check_verify_reference_file",
     "check_tune_gains",
+    "check_hermite_coefficients",
+    "check_computed_velocities",
+    "check_blend_timing",
+    "check_choose_times",
 ]

@@ -72,6 +72,43 @@ _OPEN = _s("scara_lab.controller_files.reading:open_file",
            "open_file", attribute_only=True)
 _CRC = _s("scara_lab.controller_files.reading:crc_problem",
           "the library's CRC check (controller_files.reading.crc_problem)")
+# Sheet 5: the per-point methods of lesson 09.
+_HERMITE_COEF = _s("scara_lab.trajectories.hermite:cubic_hermite_coefficients",
+                   "scara_lab.trajectories.hermite.cubic_hermite_coefficients")
+_HERMITE_INTO = _s("scara_lab.trajectories.hermite:_hermite_into",
+                   "the library's Hermite coefficients (trajectories.hermite._hermite_into)",
+                   "_hermite_into", attribute_only=True)
+_HERMITE = _s("scara_lab.trajectories.hermite:hermite_spline", "scara_lab.hermite_spline")
+_CUBIC_HERMITE = _s("scipy.interpolate:CubicHermiteSpline", "scipy.interpolate.CubicHermiteSpline")
+_FROM_DERIVATIVES = _s("scipy.interpolate:BPoly.from_derivatives",
+                       "scipy.interpolate.BPoly.from_derivatives", "from_derivatives")
+_KROGH = _s("scipy.interpolate:KroghInterpolator", "scipy.interpolate.KroghInterpolator")
+_KROGH_FN = _s("scipy.interpolate:krogh_interpolate", "scipy.interpolate.krogh_interpolate")
+_HEURISTIC = _s("scara_lab.trajectories.hermite:heuristic_velocities",
+                "scara_lab.heuristic_velocities", "heuristic_velocities", attribute_only=True)
+_HEURISTIC_INNER = _s("scara_lab.trajectories.hermite:_heuristic",
+                      "the library's heuristic rule (trajectories.hermite._heuristic)",
+                      "_heuristic", attribute_only=True)
+_BLEND_TIMING = _s("scara_lab.trajectories.blends:parabolic_blend_timing",
+                   "scara_lab.trajectories.blends.parabolic_blend_timing")
+_BLEND_INNER = _s("scara_lab.trajectories.blends:_timing",
+                  "the library's blend timing (trajectories.blends._timing)", "_timing",
+                  attribute_only=True)
+_BLENDS = _s("scara_lab.trajectories.blends:parabolic_blends", "scara_lab.parabolic_blends")
+_REF_BLENDS = _s("scara_lab.exercises._per_point:_craig", "the checker's own reference")
+# Sheet 6: the minimum-time timing of lesson 10.
+_FASTEST = _s("scara_lab.trajectories.fastest:fastest_timing", "scara_lab.fastest_timing")
+_BEST_VIRTUAL = _s("scara_lab.trajectories.fastest:best_virtual_points",
+                   "scara_lab.best_virtual_points")
+_FASTEST_SOLVER = _s("scara_lab.trajectories.fastest:_optimise",
+                     "the library's minimum-time solver (trajectories.fastest._optimise)",
+                     "_optimise", "_solve", attribute_only=True)
+_FASTEST_FIT = _s("scara_lab.trajectories.fastest:_Problem.fit",
+                  "the library's minimum-time solver (trajectories.fastest._Problem)",
+                  "_Problem", attribute_only=True)
+_RETIME = _s("scara_lab.trajectories.fastest:retime_path",
+             "scara_lab.trajectories.fastest.retime_path (the toppra route)")
+_TOPPRA = _s("toppra.algorithm:TOPPRA", "toppra's TOPPRA (time-optimal path parametrization)")
 
 
 @dataclass(frozen=True)
@@ -113,6 +150,8 @@ _SHEET_1 = "ex01_kinematics_and_timing"
 _SHEET_2 = "ex02_splines_by_hand"
 _SHEET_3 = "ex03_controller_files"
 _SHEET_4 = "ex04_pd_tuning"
+_SHEET_5 = "ex05_hermite_and_blends"
+_SHEET_6 = "ex06_fastest_timing"
 
 EXERCISES: dict[str, Exercise] = {e.name: e for e in [
     Exercise("ik", "inverse kinematics of the SCARA's arm, both elbows", _SHEET_1, 7,
@@ -136,6 +175,25 @@ EXERCISES: dict[str, Exercise] = {e.name: e for e in [
     # No library function tunes gains: the student runs the simulated robot, as intended.
     Exercise("tune_gains", "PD gains that keep the following error within a bound", _SHEET_4, 5,
              "choose the gains by running the simulated robot", ()),
+    Exercise("hermite_coefficients", "the four coefficients of one Hermite cubic segment",
+             _SHEET_5, 4, "solve the four end conditions for a, b, c, d yourself",
+             (_HERMITE_COEF, _HERMITE_INTO, _HERMITE, _CUBIC_HERMITE, _FROM_DERIVATIVES, _KROGH,
+              _KROGH_FN, _CUBIC, _INTERP)),
+    # scipy's PchipInterpolator is not a shortcut here: it takes the harmonic mean, so it does
+    # not solve the exercise (and the checker names that mistake).
+    Exercise("computed_velocities", "the heuristic velocity rule", _SHEET_5, 4,
+             "compute the slopes, compare their signs and take the means yourself",
+             (_HEURISTIC, _HEURISTIC_INNER, _HERMITE)),
+    Exercise("blend_timing", "blend durations and linear starts of parabolic blends", _SHEET_5, 5,
+             "work out each blend's duration and each line's start yourself",
+             (_BLEND_TIMING, _BLEND_INNER, _BLENDS, _TRAPEZOID, _REF_BLENDS)),
+    # Uniform time scaling (scale_to_limits, course.lessons.fastest_scaling) stays allowed:
+    # alone it rarely comes within 5 % (the cases are drawn so that it does not); with it a
+    # student's own search of the intervals ends exactly on the limits.
+    Exercise("choose_times", "times of a path within 5 % of the fastest, no limit broken",
+             _SHEET_6, 6, "choose the interval lengths (and virtual points) yourself, "
+             "with your own search",
+             (_FASTEST, _BEST_VIRTUAL, _FASTEST_SOLVER, _FASTEST_FIT, _RETIME, _TOPPRA)),
 ]}
 
 NOTEBOOKS: dict[str, tuple[str, ...]] = {}

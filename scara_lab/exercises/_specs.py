@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import _control, _files, _kinematics, _splines
+from . import _control, _fastest, _files, _kinematics, _per_point, _splines
 from ._framework import Compare, Part
 
 __all__ = ["Spec", "SPECS", "grader_parts"]
@@ -42,6 +42,11 @@ SPECS: dict[str, Spec] = {
     "virtual_system": Spec(_no_files(_splines._system_parts), _splines._compare_system),
     "verify_reference_file": Spec(_files.build_parts, _files._compare_intact),
     "tune_gains": Spec(_control.build_parts, _control._compare),
+    "hermite_coefficients": Spec(_no_files(_per_point._hermite_parts), _per_point._compare_hermite),
+    "computed_velocities": Spec(_no_files(_per_point._velocity_parts),
+                                _per_point._compare_velocities),
+    "blend_timing": Spec(_no_files(_per_point._blend_parts), _per_point._compare_blends),
+    "choose_times": Spec(_fastest.build_parts, _fastest._compare),
 }
 
 

@@ -50,7 +50,7 @@ END = "### END SOLUTION"
 STUB = ["# YOUR CODE HERE", 'raise NotImplementedError("write your code here")']
 MARKDOWN_STUB = "YOUR ANSWER HERE"
 RAISES = "raises-exception"
-_CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(")
+_CHECK_CALL = re.compile(r"(?<![\w.])check_(\w+)\s*\(")      # not `sl.check_limits(`
 
 
 class ReleaseError(ValueError):
