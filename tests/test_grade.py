@@ -22,7 +22,8 @@ import pytest
 
 from scara_lab.exercises import EXERCISES, NOTEBOOKS
 from scara_lab.exercises.__main__ import main
-from scara_lab.exercises.grade import COLUMNS, grade, grade_notebook
+from scara_lab.exercises.grade import (COLUMNS, GradeError, NotebookGrade, grade, grade_notebook,
+                                       read_questions)
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTRUCTOR = ROOT / "instructor"
@@ -208,18 +209,85 @@ def test_files_that_are_not_notebooks_score_zero(graded):
     assert graded[0][f"bob_{SHEET2}.ipynb"].status == "not a notebook"
 
 
-def test_the_csv_has_one_row_per_notebook_and_exercise(graded):
-    grades, out, _, _ = graded
+def _csv(out):
     with open(out, newline="", encoding="utf-8") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == COLUMNS == ("notebook", "exercise", "points",
                                                        "max_points", "message")
-        rows = list(reader)
+        return list(reader)
+
+
+def test_the_csv_has_one_row_per_notebook_and_exercise(graded):
+    grades, out, _, _ = graded
+    rows = _csv(out)
     keys = [(r["notebook"], r["exercise"]) for r in rows]
-    assert len(keys) == len(set(keys)) == sum(len(g.rows) for g in grades.values())
-    for r in rows:
+    assert len(keys) == len(set(keys)) == sum(len(g.rows) + len(g.manual)
+                                              for g in grades.values())
+    checked = [r for r in rows if r["exercise"] in EXERCISES]
+    assert len(checked) == sum(len(g.rows) for g in grades.values())
+    for r in checked:
         assert 0 <= int(r["points"]) <= int(r["max_points"]) == EXERCISES[r["exercise"]].max_points
-        assert r["message"]
+        assert r["message"] and not r["message"].startswith("manual")
+
+
+def test_written_questions_follow_their_sheets_rows_marked_manual(graded):
+    """Issue 17: after a sheet's checker rows, one row per written question of that sheet,
+    points blank, max_points and title from the kit's CSV."""
+    grades, out, _, _ = graded
+    kit = ROOT / "docs" / "teaching" / "written_questions.csv"
+    with open(kit, newline="", encoding="utf-8") as f:
+        questions = list(csv.DictReader(f))
+    rows = _csv(out)
+    mine = [r for r in rows if r["notebook"] == f"alice/{SHEET1}.ipynb"]
+    own = [q for q in questions if q["sheet"] == SHEET1]
+    assert own and [r["exercise"] for r in mine] == list(NOTEBOOKS[SHEET1]) + [q["id"] for q in own]
+    for r, q in zip(mine[len(NOTEBOOKS[SHEET1]):], own):
+        assert r["points"] == "" and r["max_points"] == q["max_points"]
+        assert r["message"] == f"manual: {q['title']} (docs/teaching/questions.md)"
+    # A file with no sheet in its name should have held every exercise: every sheet's rows, each
+    # followed by that sheet's questions; a question of no sheet is never emitted.
+    everything = [r["exercise"] for r in rows if r["notebook"] == "not_json.ipynb"]
+    expected = []
+    for stem, names in NOTEBOOKS.items():
+        expected += list(names) + [q["id"] for q in questions if q["sheet"] == stem]
+    assert everything == expected
+    # The summary counts are the checkers' alone.
+    g = grades[f"alice/{SHEET1}.ipynb"]
+    assert g.max_points == sum(EXERCISES[n].max_points for n in NOTEBOOKS[SHEET1])
+
+
+def test_the_questions_file_is_checked_before_grading(tmp_path):
+    _write(_instructor(SHEET1), tmp_path / "subs" / f"{SHEET1}.ipynb")
+    bad = {"columns.csv": "id,sheet,points\nw1,x,2\n",
+           "points.csv": f"id,lesson,sheet,max_points,title\nw1,01,{SHEET1},two,A\n",
+           "sheet.csv": "id,lesson,sheet,max_points,title\nw1,01,ex99_nothing,2,A\n",
+           "twice.csv": f"id,lesson,sheet,max_points,title\nw1,01,{SHEET1},2,A\nw1,01,,1,B\n"}
+    for name, text in bad.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    for name, match in (("columns.csv", "line 1: the columns must be"),
+                        ("points.csv", "line 2: max_points of w1 must be a positive"),
+                        ("sheet.csv", "line 2: w1's sheet 'ex99_nothing' is not a sheet"),
+                        ("twice.csv", "line 3: the id 'w1' is given twice"),
+                        ("missing.csv", "is not a file")):
+        lines = []
+        with pytest.raises(GradeError, match=match):
+            grade(tmp_path / "subs", tmp_path / "g.csv", questions=tmp_path / name,
+                  log=lines.append)
+        assert lines == [] and not (tmp_path / "g.csv").exists()
+    # A file of one's own: its questions, its own document named.
+    (tmp_path / "kit").mkdir()
+    (tmp_path / "kit" / "mine.csv").write_text(
+        f"id,lesson,sheet,max_points,title\nq1,01,{SHEET1},4,\"Why, in words\"\nq2,02,,1,Later\n",
+        encoding="utf-8")
+    questions = read_questions(tmp_path / "kit" / "mine.csv")
+    g = NotebookGrade("a.ipynb", [{"notebook": "a.ipynb", "exercise": n, "points": 0,
+                                   "max_points": EXERCISES[n].max_points, "message": "x"}
+                                  for n in NOTEBOOKS[SHEET1]], 0.0)
+    g.add_questions(questions)
+    assert g.csv_rows()[-1] == {"notebook": "a.ipynb", "exercise": "q1", "points": "",
+                                "max_points": 4, "message": "manual: Why, in words "
+                                f"({tmp_path / 'kit' / 'questions.md'})"}
+    assert len(g.csv_rows()) == len(NOTEBOOKS[SHEET1]) + 1
 
 
 def test_progress_line_per_notebook_and_a_summary(graded):
@@ -231,7 +299,9 @@ def test_progress_line_per_notebook_and_a_summary(graded):
         assert f"{g.points}/{g.max_points} points in " in line and " s" in line
     assert any(line.startswith(f"graded {len(grades)} notebooks in ") for line in lines)
     assert any("kernel died: crashes.ipynb" in line for line in lines)
-    assert lines[-1] == f"wrote {out} ({sum(len(g.rows) for g in grades.values())} rows)"
+    manual = sum(len(g.manual) for g in grades.values())
+    assert lines[-1] == (f"wrote {out} ({sum(len(g.rows) for g in grades.values()) + manual} rows, "
+                         f"{manual} of them written questions marked manual, points left blank)")
 
 
 def test_the_notebooks_time_limit_covers_its_cells_and_checks(tmp_path):
@@ -255,6 +325,12 @@ def test_command_line_grade(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "[1/1]" in text and "not a notebook" in text and f"wrote {out}" in text
     assert out.read_text(encoding="utf-8").startswith("notebook,exercise,points,max_points,message")
+    assert ",w01.2,,2,manual: Unwrapping (docs/teaching/questions.md)" in \
+        out.read_text(encoding="utf-8")
+    assert main(["grade", str(tmp_path / "subs"), "--out", str(out), "--timeout", "10",
+                 "--no-manual"]) == 0
+    assert "manual" not in out.read_text(encoding="utf-8")
+    capsys.readouterr()
     assert main(["grade", str(tmp_path / "missing")]) == 2
     assert main(["grade", str(tmp_path / "subs"), "--timeout", "0"]) == 2
 

@@ -93,7 +93,7 @@ def test_each_cheat_scores_zero_on_its_target_and_says_why(corpus, entry):
 def test_the_grades_file_is_the_graders(corpus):
     grades, out = corpus
     with open(out, newline="", encoding="utf-8") as f:
-        written = {(r["notebook"], r["exercise"]): int(r["points"]) for r in csv.DictReader(f)}
-    assert written == {(g.notebook, r["exercise"]): r["points"]
-                       for g in grades.values() for r in g.rows}
+        written = {(r["notebook"], r["exercise"]): r["points"] for r in csv.DictReader(f)}
+    assert written == {(g.notebook, r["exercise"]): str(r["points"])
+                       for g in grades.values() for r in g.rows + g.manual}
     assert not any(r[0] == "x" for r in written)           # the rewrite of 06 never happened

@@ -37,6 +37,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="GiB of memory per sandboxed kernel (default 2)")
     gr.add_argument("--processes", type=int, default=64,
                     help="processes per sandboxed kernel (default 64)")
+    gr.add_argument("--questions", default=None,
+                    help="the written questions' CSV (id, lesson, sheet, max_points, title); "
+                         "default the kit's docs/teaching/written_questions.csv")
+    gr.add_argument("--no-manual", action="store_true",
+                    help="leave out the rows of the written questions (marked manual)")
     gr.add_argument("--unsafe", action="store_true",
                     help="grade without the bubblewrap sandbox: submissions run with your "
                          "rights (only for a machine where bubblewrap cannot be installed)")
@@ -57,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         grade(args.folder, args.out, timeout=args.timeout, cell_timeout=cell_timeout,
               jobs=args.jobs, unsafe=args.unsafe, seed=args.seed,
               memory=int(args.memory * 2**30) if args.memory > 0 else args.memory,
-              processes=args.processes)
+              processes=args.processes, questions=args.questions, manual=not args.no_manual)
     except ValueError as exc:
         print(f"grade: {exc}", file=sys.stderr)
         return 2

@@ -32,6 +32,13 @@ end in zero rows with a message saying so, and grading goes on with the next
 file.  One progress line per notebook; a summary at the end; a CSV with the
 columns ``notebook, exercise, points, max_points, message``.
 
+The instructor's kit also has written questions, graded by hand
+(``docs/teaching/written_questions.csv``, :func:`read_questions`): after the
+checker rows of each sheet a notebook should hold, the CSV has one row per
+written question of that sheet, its ``points`` left blank for the instructor,
+its ``max_points`` from the questions' file and the message
+``manual: <title> (docs/teaching/questions.md)``.
+
 Without bubblewrap, :func:`grade` refuses to run (and says how to install it)
 unless given ``unsafe=True``, which runs the kernels with the grader's own
 rights: the scores still cannot be forged, but a submission could read or
@@ -66,12 +73,13 @@ from ._framework import FAIL_MARK, CheckResult, Outcome, Part, judge
 from ._kernel import MIME
 from ._registry import EXERCISES, NOTEBOOKS, exercises_in, shortcuts_of
 
-__all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "grade", "grade_notebook",
-           "expected_exercises", "write_csv"]
+__all__ = ["COLUMNS", "NotebookGrade", "GradeError", "Cases", "WrittenQuestion", "grade",
+           "grade_notebook", "expected_exercises", "read_questions", "default_questions",
+           "write_csv"]
 
 COLUMNS = ("notebook", "exercise", "points", "max_points", "message")
 TIMEOUT_ENAME = "GraderTimeout"
-_CHECK_CALL = re.compile(r"\bcheck_(\w+)\s*\(")
+_CHECK_CALL = re.compile(r"(?<![\w.])check_(\w+)\s*\(")      # not `sl.check_limits(`
 _DEF = re.compile(r"^def (\w+)\(", re.M)
 # Errors a student's notebook raises by design while an exercise is not done;
 # the checker's own message says all there is to say about them.
@@ -121,6 +129,105 @@ class Cases:
             shutil.rmtree(self.folder, ignore_errors=True)
 
 
+@dataclass(frozen=True)
+class WrittenQuestion:
+    """A written question of the instructor's kit, graded by hand.
+
+    Attributes
+    ----------
+    id : str
+        E.g. ``"w01.1"`` (the grades' ``exercise`` column).
+    sheet : str
+        The stem of the exercise sheet it belongs to ("" for none yet).
+    max_points : int
+        What it is worth.
+    title : str
+        Its title in the questions' document.
+    document : str
+        Where its model answer and rubric are, for the message.
+    """
+
+    id: str
+    sheet: str
+    max_points: int
+    title: str
+    document: str = "docs/teaching/questions.md"
+
+    def row(self, notebook: str) -> dict[str, Any]:
+        """Its row in the grades of ``notebook``: points blank, marked ``manual``."""
+        return {"notebook": notebook, "exercise": self.id, "points": "",
+                "max_points": self.max_points, "message": f"manual: {self.title} ({self.document})"}
+
+
+def default_questions() -> Path:
+    """The kit's ``docs/teaching/written_questions.csv``, next to the package."""
+    return Path(__file__).resolve().parents[2] / "docs" / "teaching" / "written_questions.csv"
+
+
+QUESTION_COLUMNS = ("id", "lesson", "sheet", "max_points", "title")
+
+
+def read_questions(path: str | os.PathLike | None = None) -> list[WrittenQuestion]:
+    """The written questions of a CSV with the columns ``id, lesson, sheet, max_points, title``.
+
+    Parameters
+    ----------
+    path : path, optional
+        The CSV (default :func:`default_questions`; when that file is absent,
+        as in an installed package without the kit, there are none).
+
+    Returns
+    -------
+    list of WrittenQuestion
+        In the file's order.
+
+    Raises
+    ------
+    GradeError
+        A missing file (given explicitly), other columns, or a row with an
+        empty or repeated id, points that are not a positive whole number,
+        or a sheet that is not one of the course's (naming the line).
+    """
+    default = path is None
+    source = default_questions() if default else Path(path)
+    if not source.is_file():
+        if default:
+            return []
+        raise GradeError(f"`questions` {source} is not a file (a CSV with the columns "
+                         f"{', '.join(QUESTION_COLUMNS)})")
+    document = ("docs/teaching/questions.md" if default
+                else str(source.with_name("questions.md")))
+    try:
+        with open(source, newline="", encoding="utf-8") as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise GradeError(f"`questions` {source} cannot be read: {exc}") from None
+    if not rows or tuple(c.strip() for c in rows[0]) != QUESTION_COLUMNS:
+        raise GradeError(f"{source} line 1: the columns must be {', '.join(QUESTION_COLUMNS)}, "
+                         f"got {', '.join(rows[0]) if rows else 'nothing'}")
+    out: list[WrittenQuestion] = []
+    seen: set[str] = set()
+    for number, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        if len(row) != len(QUESTION_COLUMNS):
+            raise GradeError(f"{source} line {number}: expected {len(QUESTION_COLUMNS)} fields "
+                             f"({', '.join(QUESTION_COLUMNS)}), got {len(row)}")
+        qid, _lesson, sheet, points, title = (cell.strip() for cell in row)
+        if not qid or qid in seen:
+            raise GradeError(f"{source} line {number}: the id {qid!r} is "
+                             f"{'empty' if not qid else 'given twice'}")
+        seen.add(qid)
+        if not points.isdigit() or int(points) < 1:
+            raise GradeError(f"{source} line {number}: max_points of {qid} must be a positive "
+                             f"whole number, got {points!r}")
+        if sheet and sheet not in NOTEBOOKS:
+            raise GradeError(f"{source} line {number}: {qid}'s sheet {sheet!r} is not a sheet of "
+                             f"the course (known: {', '.join(NOTEBOOKS)}; empty for none)")
+        out.append(WrittenQuestion(qid, sheet, int(points), title, document))
+    return out
+
+
 @dataclass
 class NotebookGrade:
     """The grade of one submitted file.
@@ -140,6 +247,9 @@ class NotebookGrade:
         answering"``; ``"kernel did not start"``; ``"grader error"``.
     notes : list of str
         What went wrong while running the notebook's own cells.
+    manual : list of dict
+        The rows of the written questions of its sheets (points blank, for
+        the instructor), with the CSV's columns and the ``sheet`` they follow.
     """
 
     notebook: str
@@ -147,6 +257,24 @@ class NotebookGrade:
     seconds: float
     status: str = "ok"
     notes: list[str] = field(default_factory=list)
+    manual: list[dict[str, Any]] = field(default_factory=list)
+
+    def add_questions(self, questions: list[WrittenQuestion]) -> None:
+        """Set :attr:`manual`: a row per written question of the sheets its rows belong to."""
+        sheets = dict.fromkeys(EXERCISES[r["exercise"]].notebook for r in self.rows)
+        self.manual = [{**q.row(self.notebook), "sheet": q.sheet}
+                       for sheet in sheets for q in questions if q.sheet == sheet]
+
+    def csv_rows(self) -> list[dict[str, Any]]:
+        """Its rows for the CSV: each sheet's checker rows, then that sheet's written questions."""
+        out: list[dict[str, Any]] = []
+        for i, row in enumerate(self.rows):
+            out.append(row)
+            sheet = EXERCISES[row["exercise"]].notebook
+            last = i + 1 == len(self.rows) or EXERCISES[self.rows[i + 1]["exercise"]].notebook != sheet
+            if last:
+                out += [{k: m[k] for k in COLUMNS} for m in self.manual if m["sheet"] == sheet]
+        return out
 
     @property
     def points(self) -> int:
@@ -627,7 +755,8 @@ def _judged(name: str, parts: list[Part], answers: dict[str, Any] | None, cell: 
 
 
 def write_csv(rows: list[dict[str, Any]], out: str | os.PathLike) -> Path:
-    """Write grade rows to ``out`` atomically, with exactly the columns :data:`COLUMNS`."""
+    """Write grade rows to ``out`` atomically, with exactly the columns :data:`COLUMNS`
+    (a written question's blank ``points`` stays blank)."""
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
@@ -655,7 +784,9 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
           timeout: float = 120.0, cell_timeout: float = 60.0, jobs: int = 1,
           log: Callable[[str], None] | None = print, unsafe: bool = False,
           seed: int | None = None, memory: int = _sandbox.DEFAULT_MEMORY,
-          processes: int = _sandbox.DEFAULT_PROCESSES) -> list[NotebookGrade]:
+          processes: int = _sandbox.DEFAULT_PROCESSES,
+          questions: str | os.PathLike | None = None, manual: bool = True
+          ) -> list[NotebookGrade]:
     """Grade every notebook under ``folder``; optionally write the CSV ``out``.
 
     Parameters
@@ -683,18 +814,26 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
     memory, processes : int
         Each sandbox's limits: bytes of address space (default 2 GiB),
         processes (default 64).
+    questions : path, optional
+        The written questions (:func:`read_questions`; default the kit's
+        ``docs/teaching/written_questions.csv``): each notebook's CSV rows
+        get, after a sheet's checker rows, one ``manual`` row per question
+        of that sheet.
+    manual : bool
+        Add those rows (False: the checkers' rows only).
 
     Returns
     -------
     list of NotebookGrade
-        In file-name order.
+        In file-name order (:attr:`NotebookGrade.manual` holds the written
+        questions' rows).
 
     Raises
     ------
     GradeError
         ``folder`` is not a folder, ``out`` is a folder, a limit is not
-        positive, or bubblewrap is missing without ``unsafe`` (all checked
-        before any notebook runs).
+        positive, the questions' file is bad, or bubblewrap is missing
+        without ``unsafe`` (all checked before any notebook runs).
     """
     root = Path(folder)
     if not root.is_dir():
@@ -712,6 +851,7 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise GradeError(f"`{what}` must be a whole number of at least 1, got {value!r}")
     jobs = int(jobs)
+    written = read_questions(questions) if manual else []
     if not unsafe:
         try:
             _sandbox.check()
@@ -740,6 +880,7 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
     def progress(g: NotebookGrade) -> None:
         nonlocal done
         done += 1
+        g.add_questions(written)
         flag = "" if g.status == "ok" else f"  [{g.status}]"
         say(f"[{done:>{width}}/{len(paths)}] {g.notebook}: {g.points}/{g.max_points} points "
             f"in {g.seconds:.1f} s{flag}")
@@ -761,13 +902,16 @@ def grade(folder: str | os.PathLike, out: str | os.PathLike | None = None, *,
     finally:
         cases.cleanup()
 
-    rows = [row for g in grades for row in g.rows]
+    rows = [row for g in grades for row in g.csv_rows()]
     if out is not None:
         write_csv(rows, out)
     for line in summary(grades, time.monotonic() - t0):
         say(line)
     if out is not None:
-        say(f"wrote {out} ({len(rows)} rows)")
+        by_hand = sum(len(g.manual) for g in grades)
+        say(f"wrote {out} ({len(rows)} rows" + (f", {by_hand} of them written questions marked "
+                                                f"manual, points left blank" if by_hand else "")
+            + ")")
     return grades
 
 
