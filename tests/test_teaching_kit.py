@@ -187,10 +187,11 @@ def test_syllabus_points_agree_with_the_questions_and_the_sheets():
     total = sum(int(r["max_points"]) for r in _questions())
     assert f"the written questions ({total} points)" in syllabus
     sys.path.insert(0, str(ROOT))
-    from scara_lab.exercises._registry import EXERCISES
+    from scara_lab.exercises._registry import EXERCISES, NOTEBOOKS
 
     sheets = sum(e.max_points for e in EXERCISES.values())
-    assert f"the four exercise sheets ({sheets} points)" in syllabus
+    count = {4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}[len(NOTEBOOKS)]
+    assert f"the {count} exercise sheets ({sheets} points)" in syllabus
 
 
 def test_the_kit_is_linked_from_the_readme_and_the_book():
