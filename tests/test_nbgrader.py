@@ -93,7 +93,7 @@ def nbgrader(course: Path, *args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module", params=list(SHEETS))
 def course(request, tmp_path_factory):
     sheet = request.param
-    fills, _ = sheetS[sheet]
+    fills, _ = SHEETS[sheet]
     course = tmp_path_factory.mktemp("course")
     (course / "nbgrader_config.py").write_text(
         "c = get_config()\n"
