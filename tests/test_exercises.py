@@ -661,7 +661,8 @@ WRONG = [
     ("choose_times", _ct_every_knot, "the two virtual points included"),
     ("choose_times", _ct_over_by_a_hair, "the check is exact, from the coefficients"),
     ("choose_times", _ct_virtual_points_at_the_ends, "between 0.05 and 0.95"),
-    ("choose_times", _ct_virtual_points_left_in_the_middle, "the virtual points are the other half"),
+    ("choose_times", _ct_virtual_points_left_in_the_middle,
+     "the virtual points are the other half"),
     ("choose_times", _ct_trapezoid_per_interval, "the segments where no limit is active can be"),
 ]
 

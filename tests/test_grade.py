@@ -405,6 +405,10 @@ def test_every_declared_shortcut_exists_and_refuses_while_blocked():
       "    trapezoidal = natural_system(t, q)\n    return trapezoidal"], None),
     (["%matplotlib widget\nspline = sl.natural_spline(t, q)",
       "def natural_accelerations(t, q):\n    spline = 1\n    return t * spline"], None),
+    # A nested helper of the student's own with the name of a top-level library answer.
+    (["spline = sl.natural_spline(t, q)",
+      "def natural_accelerations(t, q):\n    def spline(x):\n        return 0 * x\n"
+      "    return spline(t)"], None),
 ])
 def test_the_source_scan_follows_names_but_not_a_students_own(cells, found):
     from scara_lab.exercises._shortcuts import scan_notebook

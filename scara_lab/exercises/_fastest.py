@@ -75,7 +75,8 @@ class _Goal:
 
 
 def _robot(vmax: np.ndarray, amax: np.ndarray) -> Scara:
-    return Scara(velocity_limits=np.asarray(vmax, float), acceleration_limits=np.asarray(amax, float))
+    return Scara(velocity_limits=np.asarray(vmax, dtype=float),
+                 acceleration_limits=np.asarray(amax, dtype=float))
 
 
 def _key(t: np.ndarray, q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, virtual: bool) -> bytes:

@@ -125,7 +125,8 @@ def _compare_hermite(case: Case, got: Any) -> Mismatch | None:
     exp = case.expected
     arr, problem = as_numbers(got, exp.shape, "the coefficients (a, b, c, d)")
     if problem:
-        shape = "4 numbers" if exp.ndim == 1 else f"an array of shape {exp.shape} (coefficient, joint)"
+        shape = ("4 numbers" if exp.ndim == 1
+                 else f"an array of shape {exp.shape} (coefficient, joint)")
         return Mismatch(problem, f"return the four coefficients as {shape}: "
                         f"`return np.array([a, b, c, d])`.")
     scale = max(1.0, float(np.max(np.abs(exp))))
@@ -273,7 +274,10 @@ def _velocity_parts(rng: np.random.Generator) -> list[Part]:
                 return _velocity_case(_times(rng, n), q)
 
     def ends(n: int) -> Case:
-        q = np.round(rng.uniform(-2, 2, n), 2)
+        while True:                 # no zero slope: those are the part "flat stretches"
+            q = np.round(rng.uniform(-2, 2, n), 2)
+            if np.all(np.diff(q) != 0):
+                break
         v0, vf = (float(v) for v in np.round(rng.uniform(-1.5, 1.5, 2), 2))
         return _velocity_case(_times(rng, n), q, v0, vf)
 

@@ -98,6 +98,7 @@ class _Words(ast.NodeVisitor):
             self.attrs.add(node.value)         # getattr(sl, "natural_spline")
 
     def visit_FunctionDef(self, node: ast.FunctionDef) -> None:
+        self.stored.add(node.name)           # a nested helper shadows a top-level name
         for item in node.decorator_list + _defaults(node.args):
             self.visit(item)
         self.stored.update(a.arg for a in node.args.args + node.args.kwonlyargs +
@@ -108,6 +109,7 @@ class _Words(ast.NodeVisitor):
     visit_AsyncFunctionDef = visit_FunctionDef
 
     def visit_ClassDef(self, node: ast.ClassDef) -> None:
+        self.stored.add(node.name)
         for item in node.bases + node.decorator_list + _body_without_docstring(node):
             self.visit(item)
 

@@ -271,8 +271,8 @@ class NotebookGrade:
         for i, row in enumerate(self.rows):
             out.append(row)
             sheet = EXERCISES[row["exercise"]].notebook
-            last = i + 1 == len(self.rows) or EXERCISES[self.rows[i + 1]["exercise"]].notebook != sheet
-            if last:
+            following = self.rows[i + 1]["exercise"] if i + 1 < len(self.rows) else None
+            if following is None or EXERCISES[following].notebook != sheet:
                 out += [{k: m[k] for k in COLUMNS} for m in self.manual if m["sheet"] == sheet]
         return out
 
