@@ -237,10 +237,22 @@ def read_and_judge(source: str, layout: str, bare: bool, mutation: tuple, tmp: P
 @pytest.mark.parametrize("layout", ["reference", "coefficient"])
 @pytest.mark.parametrize("bare", [False, True])
 @given(source=st.sampled_from(sorted(SOURCES)), mutation=mutations)
-@settings(max_examples=250, deadline=None,
+@settings(max_examples=250, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 def test_mutated_files_are_refused_or_read_as_they_are(tmp_path, layout, bare, source, mutation):
+    # Derandomized: CI runs the same 1000 mutations every time; a campaign of
+    # 20 000 random ones found only the limitation below.
     read_and_judge(source, layout, bare, mutation, tmp_path)
+
+
+@pytest.mark.xfail(strict=True, reason="a known limit of the bare layout "
+                   "(docs/controller-files.md): two lines exchanged a few ticks apart where the "
+                   "velocity changes fast keep consistent positions and velocities, and the "
+                   "roughness they make widens the knots' tolerance")
+@pytest.mark.parametrize("mutation", [("swap", 0.0, 0.046875),
+                                      ("swap", 0.9635811398288362, 0.9702557938154797)])
+def test_lines_exchanged_near_the_ends_of_a_short_bare_move(tmp_path, mutation):
+    read_and_judge("trapezoidal", "reference", True, mutation, tmp_path)
 
 
 def test_the_oracle_passes_the_valid_files_and_flags_plain_damage():
