@@ -1,12 +1,12 @@
 """Grading a class (issue 15): notebooks graded per minute at ``--jobs 2``, and the sandbox's cost.
 
-A class is simulated by copies of the four exercise sheets, half with the
+A class is simulated by copies of the course's exercise sheets, half with the
 solutions (``instructor/``), half as released (the stubs), graded by
 :func:`scara_lab.exercises.grade.grade` exactly as ``python -m
 scara_lab.exercises grade FOLDER --jobs 2`` does: a sandboxed kernel per
 notebook, every exercise's cases judged in the grader.
 
-1. Throughput against a class's time budget: 200 students with four sheets,
+1. Throughput against a class's time budget (issue 15's): 200 students with four sheets,
    800 notebooks, within an hour on a 2-core machine, is 4.5 s per notebook
    (14 notebooks per minute at least).  Ratio: the budget over our seconds
    per notebook (how many times faster than needed).  Goal: >= 1.0x.
