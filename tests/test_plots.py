@@ -178,3 +178,61 @@ def test_bad_figure_arguments_are_named(call, match):
     with pytest.raises(ValueError, match=match):
         call()
     plt.close("all")
+
+
+# ---------------------------------------------------------------------- live figures (issue 16)
+def test_held_limits_change_only_when_they_must():
+    assert plots._held(None, (0.0, 1.0)) == (0.0, 1.0)
+    assert plots._held((0.0, 1.0), (0.1, 0.9)) == (0.0, 1.0)            # inside, fills 80 %
+    lo, hi = plots._held((0.0, 1.0), (0.0, 1.2))                         # leaves: grows
+    assert lo < 0.0 and hi > 1.2 and hi - lo == pytest.approx(1.5)
+    assert plots._held((0.0, 1.0), (0.0, 1.2), right_only=True) == pytest.approx((0.0, 1.5))
+    assert plots._held((0.0, 1.0), (0.4, 0.6)) == pytest.approx((0.375, 0.625))  # too small
+
+
+def _rgba(fig):
+    return np.asarray(fig.canvas.buffer_rgba()).copy()
+
+
+def test_frame_painter_blits_and_redraws_only_changed_axes_exactly():
+    # Whatever the path (blit, some axes, everything), a frame is the same picture as the
+    # painter's full render of the same state: the partial redraws leave nothing stale.
+    from scara_lab.course.widgets import TeachInApp
+
+    app = TeachInApp()
+    try:
+        profiles = app._painters[app.profiles_figure]
+        kinds = []
+        for x, y, panel, button in [(-0.25, 0.35, "xy", 1), (-0.25, 0.35, "xy", 3),
+                                    (1.5, 0.06, "z", 1), (1.5, 0.06, "z", 3),
+                                    (0.3, -0.3, "xy", 1), (-0.25, 0.35, "xy", 1)]:
+            before = dict(profiles.counts)
+            app.click(x, y, panel=panel, button=button)
+            kinds.append(next(k for k, v in profiles.counts.items() if v > before[k]))
+            for fig, painter in app._painters.items():
+                frame = _rgba(fig)
+                painter.invalidate()
+                assert painter.paint() == "full"
+                np.testing.assert_array_equal(_rgba(fig), frame)
+        # The painter did not just render everything every time.
+        assert "partial" in kinds
+        app.select(2)                                    # only the selection ring moves
+        assert app._painters[app.figure].paint() == "blit"
+    finally:
+        app.close()
+
+
+def test_frame_painter_redraws_everything_after_another_draw():
+    from scara_lab.course.widgets import ComparisonApp
+
+    app = ComparisonApp()
+    try:
+        painter = app._painters[app.figure]
+        assert painter.paint() == "full"
+        assert painter.paint() == "blit"
+        app.figure.canvas.draw()                         # e.g. the browser asked for a redraw
+        assert painter.paint() == "full"
+        app.set_end_conditions(vf=0.1)                   # the curves move, the ranges hold
+        assert painter.counts["blit"] >= 2
+    finally:
+        app.close()

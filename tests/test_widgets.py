@@ -37,16 +37,21 @@ def compare():
 def teach():
     app = TeachInApp()
     # Count redraws instead of rendering two figures with Agg on every event (that is
-    # matplotlib's work, and test_teach_redraws_on_every_change checks it happens).
+    # matplotlib's work, and test_teach_renders_with_agg checks it happens).
     app.draws = []
-    for fig in app._figures:
-        fig.canvas.draw_idle = lambda fig=fig: app.draws.append(fig)
+    app._paint = app.draws.append
     yield app
     app.close()
 
 
 def classes(app):
     return {c for node in app.walk_widgets() for c in node._dom_classes}
+
+
+def readout_classes(app):
+    import re
+    return {c for group in re.findall(r'class="([^"]+)"', app.readout_table.value)
+            for c in group.split()}
 
 
 def every_widget_has_a_class(app):
@@ -64,10 +69,13 @@ def test_compare_css_classes(compare):
                 "scara-compare-slider-fa", "scara-compare-slider-fb"}
     expected |= {f"scara-compare-slider-{k}{i}" for k in "tq" for i in range(6)}
     expected |= {f"scara-compare-slider-{k}" for k in ("v0", "vf", "a0", "af")}
-    expected |= {f"scara-readout-{m}-{k}" for m in ("natural", "virtual")
-                 for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations", "duration")}
-    expected |= {"scara-compare-method", "scara-compare-method-0", "scara-compare-method-1"}
+    expected |= {"scara-compare-method", "scara-compare-method-0", "scara-compare-method-1",
+                 "scara-compare-readouts", "scara-compare-violations"}
     assert expected <= names
+    # The readouts are the cells of one table, each with its class.
+    cells = readout_classes(compare)
+    assert {f"scara-readout-{m}-{k}" for m in ("natural", "virtual")
+            for k in ("v0", "vf", "a0", "af", "peak-v", "peak-a", "violations", "duration")} <= cells
 
 
 def test_compare_headless_figure_stands_in_as_output(compare):
@@ -75,10 +83,34 @@ def test_compare_headless_figure_stands_in_as_output(compare):
     assert "scara-compare-figure" in compare.figure_view._dom_classes
 
 
-def test_compare_sliders_do_not_update_while_dragged(compare):
+def test_compare_sliders_update_while_dragged(compare):
+    # Issue 16: live while dragging (the frontend keeps one value in flight, the latest pending).
     sliders = (compare.time_sliders + compare.position_sliders
                + list(compare.fraction_sliders.values()) + list(compare.end_sliders.values()))
-    assert all(not s.continuous_update for s in sliders)
+    assert all(s.continuous_update for s in sliders)
+
+
+def test_compare_time_sliders_span_the_neighbours_interval(compare):
+    # Issue 16: a 0-6 s track for every point made a short drag a big jump (and a refusal).
+    t = compare.model.t
+    ranges = [(s.min, s.max) for s in compare.time_sliders]
+    assert ranges[0] == (0.0, t[1]) and ranges[-1] == (t[-2], t[-1] + 0.5 * (t[-1] - t[0]))
+    for i in range(1, t.size - 1):
+        assert ranges[i] == (t[i - 1], t[i + 1])
+    assert max(hi - lo for lo, hi in ranges) <= 2.1          # it was 6 s for each
+
+
+def test_compare_setters_beyond_a_slider_range_go_to_the_model(compare):
+    # A slider clips silently; the setters let the model decide and widen the range to show it.
+    compare.set_time(5, 5.0)                     # beyond the slider's 4.5 s: accepted
+    assert compare.model.t[5] == 5.0 and compare.time_sliders[5].value == 5.0
+    assert compare.time_sliders[5].max == 5.0 and compare.status_text == ""
+    compare.set_time(4, 5.5)                     # beyond, and after t[5]: refused, nothing moves
+    assert compare.model.t[4] == 2.4 and compare.time_sliders[4].value == 2.4
+    assert "strictly increasing" in compare.status_text
+    compare.set_position(0, 4.0)                 # beyond θ1's joint limit: the model takes it
+    assert compare.model.q[0, 0] == 4.0 and compare.position_sliders[0].value == 4.0
+    assert compare.readout_text("natural", "violations") != "0: none"
 
 
 def test_compare_readouts_match_scipy(compare):
@@ -172,10 +204,10 @@ def test_compare_minimum_time_toggle(compare):
 
 def test_compare_update_draws_the_figure(compare, monkeypatch):
     drawn = []
-    monkeypatch.setattr(compare.figure.canvas, "draw_idle", lambda: drawn.append(1))
+    monkeypatch.setattr(compare, "_paint", drawn.append)
     compare.set_virtual_fractions(fb=0.4)
     compare.set_virtual_fractions(fb=0.5)
-    assert len(drawn) == 2
+    assert drawn == [compare.figure, compare.figure]
 
 
 def test_compare_choose_the_two_methods(compare):
@@ -186,7 +218,7 @@ def test_compare_choose_the_two_methods(compare):
     r = compare.result
     assert r.methods == ("heuristic", "virtual") and compare.plot.methods == r.methods
     assert "comparing heuristic, virtual" in compare.status_text
-    names = classes(compare)
+    names = readout_classes(compare)
     assert {"scara-readout-heuristic-vf", "scara-readout-virtual-vf"} <= names
     assert not any(c.startswith("scara-readout-natural-") for c in names)
     every_widget_has_a_class(compare)
@@ -361,7 +393,7 @@ def test_teach_rate_fields_of_the_selected_point(teach):
     assert not v.disabled and a.disabled
     # Unticked: the fields show the velocity the method computed there.
     shown = [t.value for t in teach.rate_texts["velocity"].values()]
-    np.testing.assert_allclose(shown, m.tool_rates(2)[0], atol=1e-4)
+    np.testing.assert_allclose(shown, m.tool_rates(2)[0], atol=5e-4)   # shown to 3 decimals
     # Ticking imposes exactly that: nothing moves.
     before = teach.result.trajectory(teach.result.samples[0])
     v.value = True
@@ -448,7 +480,7 @@ def test_teach_renders_with_agg():
     app.click(-0.25, 0.35)
     app.figure.canvas.draw()
     app.profiles_figure.canvas.draw()
-    assert app.figure.canvas.buffer_rgba().shape[:2] == (460, 900)
+    assert app.figure.canvas.buffer_rgba().shape[:2] == (285, 530)
     app.close()
 
 
@@ -513,3 +545,81 @@ def test_apps_name_a_wrong_model():
         TeachInApp(model=ComparisonModel())
     with pytest.raises(ValueError, match="not both"):
         TeachInApp(model=TeachInModel(), robot=Scara())
+
+
+# ---------------------------------------------------------------------- issue 16
+def test_compare_browser_copies_of_set_values_do_not_undo_later_edits(compare):
+    # A slider that updates while dragged sends back the values set here, snapped to its step,
+    # possibly late: vf = 0.5 snapped to 0.495 arriving after vf = 0.0 must not undo it.
+    s = compare.end_sliders["vf"]
+    assert s.step == 0.01 and compare.position_sliders[0].step == 0.005     # round steps
+    compare.set_end_conditions(vf=0.5)
+    compare.set_end_conditions(vf=0.0)
+    rev = compare.result.revision
+    s.value = 0.5 - 0.4 * s.step                   # the browser's late, snapped copy of 0.5
+    assert compare.model.end_conditions()["vf"] == 0.0 and compare.result.revision == rev
+    assert s.value == 0.0                           # and the slider shows the model again
+    s.value = 0.0 + 0.3 * s.step                    # the snapped copy of the current value
+    assert compare.model.end_conditions()["vf"] == 0.0 and compare.result.revision == rev
+    s.value = 0.3                                   # a drag: applied
+    assert compare.model.end_conditions()["vf"] == 0.3 and compare.result.revision == rev + 1
+    s.value = 0.5                                   # the user moved on: 0.5 is a value again
+    assert compare.model.end_conditions()["vf"] == 0.5
+
+
+def test_compare_status_renders_quoted_names_and_a_joint_change_clears_it(compare):
+    compare.set_time(4, 3.2)
+    assert "<code>t</code>" in compare.status.value and "`" not in compare.status.value
+    assert "`" not in compare.status_text and "strictly increasing" in compare.status_text
+    compare.set_joint(1)
+    assert compare.status_text == "" and "scara-status-error" not in compare.status._dom_classes
+
+
+def test_compare_readouts_use_the_course_notation(compare):
+    table = compare.readout_table.value
+    assert "q̇(t<sub>1</sub>)" in table and "q̇(t<sub>n</sub>)" in table
+    assert "t₀" not in table and "tₙ" not in table
+
+
+def test_compare_violation_list_scrolls_in_a_box_of_fixed_height(compare):
+    assert compare.violations.layout.height and compare.violations.layout.overflow == "auto"
+    compare.set_time(4, 2.95)
+    n = len(compare.result.readouts["virtual"].violations)
+    text = compare.text("violations")
+    assert text.count("• ") == n + len(compare.result.readouts["natural"].violations)
+    assert compare.readout_text("virtual", "violations") == f"{n} exceeded"
+
+
+def test_plain_text_of_the_readouts():
+    from scara_lab.course.widgets import plain_text
+
+    assert plain_text("<b>6</b> points") == "6 points"
+    assert plain_text('<span style="color:#b00"><b>2</b> exceeded</span><ul><li>a &lt; b</li>'
+                      "<li>c</li></ul>") == "2 exceeded\n• a < b\n• c"
+    assert plain_text("<table><tr><th>x</th><td>1</td></tr><tr><th>y</th><td>2</td></tr>"
+                      "</table>") == "x 1\ny 2"
+
+
+def test_apps_give_their_readouts_as_plain_text(teach):
+    assert teach.text("npoints") == "6 points"
+    assert teach.text("duration") == "duration 3.000 s"
+    teach.set_time(5, 2.55)
+    text = teach.text("violations")
+    assert text.startswith(f"{len(teach.result.violations)} exceeded") and "<" not in text
+    assert "npoints" in teach.text_names and "violations" in teach.text_names
+    with pytest.raises(ValueError, match="`name` must be one of the app's readouts"):
+        teach.text("figure")
+
+
+def test_teach_reset_leaves_no_deleted_point_in_the_fields(teach):
+    # Issue 16: after reset the fields kept a deleted point's values while "point" showed "—".
+    teach.add_point(-0.25, 0.35)
+    teach.select(6)
+    assert teach.x_text.layout.visibility == "visible" and teach.x_text.value == -0.25
+    teach.reset()
+    assert teach.selected.value == -1 and teach.model.selected is None
+    for widget in teach._point_fields:
+        assert widget.layout.visibility == "hidden"
+    teach.select(2)
+    assert teach.x_text.layout.visibility == "visible"
+    assert teach.x_text.value == pytest.approx(round(float(teach.model.poses[2, 0]), 4))

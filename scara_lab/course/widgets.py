@@ -124,6 +124,7 @@ from __future__ import annotations
 
 import html
 import io
+import math
 import os
 import re
 import time
@@ -140,12 +141,14 @@ from matplotlib.figure import Figure
 from ..trajectories import methods as registry
 from .compare import ComparisonModel, ComparisonResult
 from ..robot.path import PathPoints
-from .plots import (METHOD_COLORS, ComparisonPlot, ProfilesPlot, WorkspacePlot, _comparison_axes,
-                    _profile_axes, _workspace_axes, comparison_figure, figure2, figure3)
+from .plots import (APP_FONTSIZE, METHOD_COLORS, ComparisonPlot, FramePainter, ProfilesPlot,
+                    WorkspacePlot, _comparison_axes, _profile_axes, _workspace_axes,
+                    comparison_figure, figure2, figure3)
 from ..robot.scara import JOINT_UNITS, Scara, UnreachableError
 from .teach import TeachInModel, TeachResult
 
-__all__ = ["ComparisonApp", "TeachInApp", "figure_widget", "BOOK_ENV", "LIVE_NOTE", "static_mode"]
+__all__ = ["ComparisonApp", "TeachInApp", "figure_widget", "plain_text", "BOOK_ENV", "LIVE_NOTE",
+           "static_mode"]
 
 #: The environment variable the book's build sets to "1" (``book/conf.py``): the apps
 #: then display static pictures, since no widget frontend runs them.
@@ -165,10 +168,10 @@ def static_mode() -> bool:
 
 _JOINT_OPTIONS = [("θ1 (shoulder)", 0), ("θ2 (elbow)", 1), ("d3 (quill)", 2), ("θ4 (wrist)", 3)]
 #: The comparison's readout rows: key and label (the grid and the static picture).
-_READOUT_ROWS = (("v0", "start velocity q̇(t₀)"), ("vf", "end velocity q̇(tₙ)"),
-                 ("a0", "start accel. q̈(t₀)"), ("af", "end accel. q̈(tₙ)"),
-                 ("peak-v", "peak |q̇| (this joint)"), ("peak-a", "peak |q̈| (this joint)"),
-                 ("violations", "limits exceeded (all joints)"), ("duration", "duration"))
+_READOUT_ROWS = (("v0", "start q̇(t<sub>1</sub>)"), ("vf", "end q̇(t<sub>n</sub>)"),
+                 ("a0", "start q̈(t<sub>1</sub>)"), ("af", "end q̈(t<sub>n</sub>)"),
+                 ("peak-v", "peak |q̇|"), ("peak-a", "peak |q̈|"),
+                 ("violations", "limits exceeded"), ("duration", "duration"))
 
 
 def _css(widget: w.DOMWidget, *classes: str) -> Any:
@@ -208,38 +211,55 @@ class _App:
     status: w.HTML
     _figures: list[Any]
     _static: list[tuple[Any, w.Output]]
+    _painters: dict[Any, FramePainter]
     _prefix: str
 
     def _make_figure(self, figsize: tuple[float, float], css_class: str) -> tuple[Any, w.DOMWidget]:
         with plt.ioff():
             fig = plt.figure(figsize=figsize)
+        # The app draws its figures itself (FramePainter); pyplot's interactive mode would also
+        # ask the browser for a full redraw after every change of an artist.
+        fig.stale_callback = None
         view, static = figure_widget(fig, css_class)
         self._figures.append(fig)
         if static:
             self._static.append((fig, view))
         return fig, view
 
-    def _redraw(self, draw: bool = True) -> None:
-        """Redraw the figures; ``draw=False`` (construction) only refreshes static images.
+    def _painter(self, fig: Figure, plot: Callable[[], Any]) -> FramePainter:
+        """Blit ``fig``'s moving artists (those of ``plot()``, the current plot object)."""
+        painter = FramePainter(fig, lambda: plot().moving_artists(),
+                               lambda: plot().background_key(), lambda: plot().axes_keys())
+        self._painters[fig] = painter
+        return painter
 
-        A new ipympl canvas draws itself when the browser shows it, and a
-        headless Agg figure is drawn by whoever saves it.
+    def _paint(self, fig: Figure) -> None:
+        """Render ``fig`` and show it (blitted when only its curves and points moved)."""
+        self._painters[fig].paint()
+
+    def _redraw(self, draw: bool = True, figures: list[Figure] | None = None) -> None:
+        """Redraw the figures (default all); ``draw=False`` (construction) only refreshes static images.
+
+        A new ipympl canvas draws itself when the browser shows it; after
+        that each update renders here and sends the frame at once
+        (:class:`~scara_lab.course.plots.FramePainter`).
         """
         if draw:
-            for fig in self._figures:
-                # ipympl: asks the browser for a redraw (coalesced); Agg: draws now.
-                fig.canvas.draw_idle()
+            for fig in (self._figures if figures is None else figures):
+                self._paint(fig)
         if self._static and _in_kernel():
             from IPython.display import display
 
             for fig, out in self._static:
+                if figures is not None and fig not in figures:
+                    continue
                 with out:
                     out.clear_output(wait=True)
                     display(fig)
 
     def _set_status(self, message: str, error: bool = False) -> None:
-        text = html.escape(message)
-        self.status.value = f'<span style="color:#b00">{text}</span>' if error else text
+        text = _code_spans(html.escape(message))
+        _set_html(self.status, f'<span style="color:#b00">{text}</span>' if error else text)
         if error:
             self.status.add_class("scara-status-error")
         else:
@@ -248,10 +268,34 @@ class _App:
     @property
     def status_text(self) -> str:
         """The status line as plain text."""
-        return html.unescape(_strip_tags(self.status.value))
+        return self.text("status")
+
+    def text(self, name: str) -> str:
+        """The plain text of one of the app's HTML readouts, e.g. ``app.text("violations")``.
+
+        What a student reads on the screen, without the HTML markup: list
+        items on lines of their own, table rows on lines of their own.
+
+        Raises
+        ------
+        ValueError
+            ``name`` is not one of :attr:`text_names`.
+        """
+        names = self.text_names
+        if name not in names:
+            raise ValueError(f"`name` must be one of the app's readouts ({', '.join(names)}), "
+                             f"got {name!r}")
+        return plain_text(getattr(self, name).value)
+
+    @property
+    def text_names(self) -> tuple[str, ...]:
+        """The names :meth:`text` accepts: the app's HTML attributes."""
+        return tuple(sorted(k for k, v in vars(self).items() if isinstance(v, w.HTML)))
 
     def close(self) -> None:
         """Close the figures and the widgets (frees their memory)."""
+        for painter in self._painters.values():
+            painter.close()
         for node in self.walk_widgets():
             node.close()
         for fig in self._figures:
@@ -328,7 +372,7 @@ class ComparisonApp(_App):
         The joint shown first, when no model is given.
     methods : sequence of str, optional
         The compared methods, when no model is given (default: natural and
-        virtual); the dropdowns above the sliders change them.
+        virtual); the dropdowns beside the figure change them.
 
     Attributes
     ----------
@@ -347,14 +391,32 @@ class ComparisonApp(_App):
         One per column: which registered method it shows.
     readouts : dict of (method, key) to HTML
     joint_dropdown : Dropdown
-    status, revision : HTML
+    status, revision, violations : HTML
 
     Notes
     -----
-    Sliders have ``continuous_update=False``: a drag recomputes once, when
-    released, instead of queueing one recomputation per pixel.  An edit the
-    model refuses (e.g. a time that overtakes its neighbour) puts the
-    slider back and says why in the status line.
+    Layout (fits JupyterLab's notebook on a 1366x768 screen with the file
+    browser open): the figure with, beside it, what it shows (joint,
+    methods, minimum-time toggle) and the readouts; under them the status
+    line, then the sliders in three columns.  The list of violated limits
+    scrolls in a box of fixed height, so that nothing below it moves.
+
+    The sliders update *while dragged* (``continuous_update=True``).
+    Nothing queues up: the widget frontend keeps at most one value message
+    of a slider in flight and, while the kernel is busy, replaces the
+    pending one by the latest (a trailing-edge throttle: the value where
+    the handle stops is always applied), and each update draws and sends
+    its frame before the kernel goes idle (:class:`~scara_lab.course.plots.FramePainter`,
+    usually a blit of the curves alone).
+
+    Each time slider spans the interval between its neighbours' starting
+    times (the last one up to half the path's duration beyond its end), so
+    that a short drag is a small change.  An edit the model refuses (e.g. a
+    time that reaches its neighbour) puts the slider back at the last
+    accepted value and says why in the status line just above the sliders;
+    the next accepted edit, or a change of joint, clears it.  The setters
+    (:meth:`set_time`, ...) take values beyond a slider's range too: the
+    model decides, and the range grows to show the value.
     """
 
     def __init__(self, model: ComparisonModel | None = None, robot: Scara | None = None,
@@ -371,26 +433,27 @@ class ComparisonApp(_App):
                       if model is None else model)
         self.robot = self.model.robot
         names = self.model.methods
-        self._figures, self._static, self._syncing = [], [], False
-        self.figure, self.figure_view = self._make_figure(
-            (9.0 if len(names) <= 2 else 4.5 * len(names), 6.0), "scara-compare-figure")
-        self.plot = ComparisonPlot(_comparison_axes(self.figure, len(names)), self.robot, names)
+        self._figures, self._static, self._painters, self._syncing = [], [], {}, False
+        self._sent: dict[int, list[float]] = {}
+        self.figure, self.figure_view = self._make_figure(_comparison_size(len(names)),
+                                                          "scara-compare-figure")
+        self.plot = self._new_plot(names)
+        self._painter(self.figure, lambda: self.plot)
 
         m = self.model
         n = m.n_points
-        # Times may move anywhere from 0 to twice the path's duration.
-        t_min, t_max = min(0.0, float(m.t[0])), float(m.t[0] + 2.0 * (m.t[-1] - m.t[0]))
-        slider = partial(w.FloatSlider, continuous_update=False, readout_format=".3f",
-                         style={"description_width": "3.2em"},
-                         layout=w.Layout(width="19em"))
+        full = {"width": "100%"}
+        slider = partial(w.FloatSlider, continuous_update=True, readout_format=".3f",
+                         style={"description_width": "2.6em"}, layout=w.Layout(**full))
         self.joint_dropdown = _css(w.Dropdown(options=_JOINT_OPTIONS, value=m.joint,
-                                              description="joint", layout=w.Layout(width="16em")),
+                                              description="joint", layout=w.Layout(width="50%"),
+                                              style={"description_width": "2.6em"}),
                                    "scara-compare-joint")
         self.time_sliders = [
-            _css(slider(value=float(m.t[i]), min=t_min, max=t_max, step=0.01,
-                        description=f"t[{i}]"),
+            _css(slider(value=float(m.t[i]), min=lo, max=hi, step=0.01, description=f"t[{i}]",
+                        tooltip=f"time of point {i} [s]"),
                  "scara-compare-slider", f"scara-compare-slider-t{i}")
-            for i in range(n)
+            for i, (lo, hi) in enumerate(_time_ranges(m.t))
         ]
         self.position_sliders = [
             _css(slider(value=0.0, min=-1.0, max=1.0, description=f"q[{i}]"),
@@ -410,88 +473,164 @@ class ComparisonApp(_App):
             for key in ("v0", "vf", "a0", "af")
         }
         self._sync_joint_sliders()
+        for s in self.time_sliders + list(self.fraction_sliders.values()):
+            self._show(s, s.value)
 
         for i, s in enumerate(self.time_sliders):
-            s.observe(partial(self._on_time, i), names="value")
+            s.observe(partial(self._on_slider, s, *self._time_edit(i)), names="value")
         for i, s in enumerate(self.position_sliders):
-            s.observe(partial(self._on_position, i), names="value")
+            s.observe(partial(self._on_slider, s, *self._position_edit(i)), names="value")
         for key, s in self.fraction_sliders.items():
-            s.observe(partial(self._on_fraction, key), names="value")
+            s.observe(partial(self._on_slider, s, *self._fraction_edit(key)), names="value")
         for key, s in self.end_sliders.items():
-            s.observe(partial(self._on_end, key), names="value")
+            s.observe(partial(self._on_slider, s, *self._end_edit(key)), names="value")
         self.joint_dropdown.observe(self._on_joint, names="value")
 
         self.method_dropdowns = [
             _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
-                            value=name, description=f"col. {k + 1}",
-                            layout=w.Layout(width="19em"),
-                            style={"description_width": "3.2em"}),
+                            value=name, tooltip=f"the method of column {k + 1}",
+                            layout=w.Layout(width=f"{100 / len(names):.0f}%")),
                  "scara-compare-method", f"scara-compare-method-{k}")
             for k, name in enumerate(names)
         ]
         for k, d in enumerate(self.method_dropdowns):
             d.observe(partial(self._on_method, k), names="value")
-        self.readouts: dict[tuple[str, str], w.HTML] = {}
-        grid = _css(w.GridBox([], layout=w.Layout(
-            grid_template_columns="15em" + " 14em" * len(names), grid_gap="0 0.5em")),
-            "scara-compare-readouts")
-        self._readout_grid = grid
-        self._build_readouts(names)
+        # One HTML table for all readouts: one message and one layout per update, and compact
+        # rows (a widget per cell would be a 28 px row each).
+        self.readouts: dict[tuple[str, str], str] = {}
+        self.readout_table = _css(w.HTML("", layout=w.Layout(width="100%")),
+                                  "scara-compare-readouts")
         self.revision = _css(w.HTML(""), "scara-compare-revision")
-        self.status = _css(w.HTML(""), "scara-compare-status")
+        self.status = _css(w.HTML("", layout=w.Layout(height="2.6em", overflow="auto",
+                                                      flex="1 1 auto")),
+                           "scara-compare-status")
+        # The list of violated limits: a box of fixed height that scrolls, so that it never
+        # pushes the sliders down however many limits are exceeded.
+        self.violations = _css(w.HTML("", layout=w.Layout(height="4.4em", overflow="auto",
+                                                          width="100%")),
+                               "scara-compare-violations")
         self.fastest_toggle = _css(w.ToggleButton(
             value=self.model.fastest, description="minimum-time version", icon="bolt",
             tooltip="show each method that can be retimed with the times that take the least "
-                    "time within the robot's limits", layout=w.Layout(width="14em")),
+                    "time within the robot's limits", layout=w.Layout(width="50%")),
             "scara-compare-fastest")
         self.fastest_toggle.observe(self._on_fastest, names="value")
 
-        def group(title: str, items: list[w.Widget]) -> w.VBox:
-            head = _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
-            return _css(w.VBox([head] + items), "scara-compare-group")
+        def group(title: str, items: list[w.Widget], heading: w.HTML | None = None) -> w.VBox:
+            head = heading or _css(w.HTML(f"<b>{title}</b>"), "scara-compare-heading")
+            return _css(w.VBox([head] + items, layout=w.Layout(flex="1 1 17em", min_width="15em",
+                                                               margin="0 0.4em 0 0")),
+                        "scara-compare-group")
 
-        # Figure, then the readouts (what a slider changes), then four columns of controls
-        # (they wrap below each other in a narrow notebook).
         self._ends_heading = _css(w.HTML(""), "scara-compare-heading")
         sliders = _css(w.HBox([
-            group("compared methods", self.method_dropdowns),
             group("times of the points [s]", self.time_sliders),
-            group("positions of the points", [self.joint_dropdown] + self.position_sliders),
-            group("virtual points (fraction of interval)", list(self.fraction_sliders.values())
-                  + [self._ends_heading] + list(self.end_sliders.values())),
-        ], layout=w.Layout(flex_flow="row wrap")), "scara-compare-controls")
+            group("positions of the points (the chosen joint)", self.position_sliders),
+            group("", list(self.fraction_sliders.values()) + list(self.end_sliders.values()),
+                  heading=self._ends_heading),
+        ], layout=w.Layout(flex_flow="row wrap", width="100%")), "scara-compare-controls")
         self._set_ends_heading()
+        side = _css(w.VBox([
+            _css(w.HBox([self.joint_dropdown, self.fastest_toggle]), "scara-compare-summary"),
+            _css(w.HBox(self.method_dropdowns), "scara-compare-methods"),
+            self.readout_table, self.violations,
+        ], layout=w.Layout(flex="1 1 24em", min_width="22em", max_width="36em",
+                           margin="0 0 0 0.4em")), "scara-compare-readout-box")
+        # The figure with what it shows beside it; under them the status line, right above the
+        # sliders it speaks about, then the sliders (their columns wrap in a narrow notebook).
         self.widget = _css(w.VBox([
-            self.figure_view,
-            _css(w.VBox([grid, _css(w.HBox([self.fastest_toggle, self.revision, self.status],
-                                           layout=w.Layout(grid_gap="0 2em")),
-                                    "scara-compare-summary")]), "scara-compare-readout-box"),
+            _css(w.HBox([self.figure_view, side],
+                        layout=w.Layout(flex_flow="row wrap", align_items="flex-start")),
+                 "scara-compare-top"),
+            _css(w.HBox([self.status, self.revision], layout=w.Layout(align_items="flex-start")),
+                 "scara-compare-line"),
             sliders,
         ]), "scara-compare-app")
         self._refresh(self.model.result, draw=False)
 
+    def _new_plot(self, names: tuple[str, ...]) -> ComparisonPlot:
+        return ComparisonPlot(_comparison_axes(self.figure, len(names), APP_FONTSIZE), self.robot,
+                              names, live=True, fontsize=APP_FONTSIZE)
+
     # ------------------------------------------------------------------ programmatic use
+    def _set_slider(self, slider: w.FloatSlider, value: float,
+                    edit: tuple[Callable[[float], Any], Callable[[], float]]) -> None:
+        """Set what ``slider`` sets, as a user would: the model decides, the slider follows.
+
+        Values beyond the slider's range too (a slider would clip them
+        silently): a refused one is said in the status line, an accepted one
+        widens the range to show it.
+        """
+        action, _ = edit
+        value = float(value)
+        if self._edit(lambda: action(value), lambda: None):
+            self._show(slider, value)
+
     def set_time(self, i: int, t: float) -> None:
-        """Move the time slider of point ``i`` (as a user would)."""
-        self.time_sliders[i].value = float(t)
+        """Set the time of point ``i`` (as its slider would)."""
+        self._set_slider(self.time_sliders[i], t, self._time_edit(i))
 
     def set_position(self, i: int, q: float) -> None:
-        """Move the position slider of point ``i`` (the chosen joint)."""
-        self.position_sliders[i].value = float(q)
+        """Set the position of point ``i`` of the chosen joint (as its slider would)."""
+        self._set_slider(self.position_sliders[i], q, self._position_edit(i))
 
     def set_end_conditions(self, **values: float) -> None:
-        """Move the end-condition sliders, e.g. ``set_end_conditions(v0=0.5, af=-1)``."""
+        """Set end conditions as their sliders would, e.g. ``set_end_conditions(v0=0.5, af=-1)``."""
         for key, v in values.items():
             if key not in self.end_sliders:
                 raise ValueError(f"unknown end condition {key!r}: valid v0, vf, a0, af")
-            self.end_sliders[key].value = float(v)
+            self._set_slider(self.end_sliders[key], v, self._end_edit(key))
 
     def set_virtual_fractions(self, fa: float | None = None, fb: float | None = None) -> None:
-        """Move the virtual points' sliders."""
-        if fa is not None:
-            self.fraction_sliders["fa"].value = float(fa)
-        if fb is not None:
-            self.fraction_sliders["fb"].value = float(fb)
+        """Place the virtual points as their sliders would."""
+        for key, v in (("fa", fa), ("fb", fb)):
+            if v is not None:
+                self._set_slider(self.fraction_sliders[key], v, self._fraction_edit(key))
+
+    # What each slider edits in the model, and the model's value it shows.
+    def _time_edit(self, i: int) -> tuple[Callable[[float], Any], Callable[[], float]]:
+        return (lambda v: self.model.set_time(i, v)), (lambda: float(self.model.t[i]))
+
+    def _position_edit(self, i: int) -> tuple[Callable[[float], Any], Callable[[], float]]:
+        return ((lambda v: self.model.set_position(i, v)),
+                (lambda: float(self.model.q[i, self.model.joint])))
+
+    def _fraction_edit(self, key: str) -> tuple[Callable[[float], Any], Callable[[], float]]:
+        k = 0 if key == "fa" else 1
+        return ((lambda v: self.model.set_virtual_fractions(**{key: v})),
+                (lambda: float(self.model.virtual_fractions[k])))
+
+    def _end_edit(self, key: str) -> tuple[Callable[[float], Any], Callable[[], float]]:
+        return ((lambda v: self.model.set_end_conditions(**{key: v})),
+                (lambda: float(self.model.end_conditions()[key])))
+
+    def _show(self, slider: w.FloatSlider, value: float, lo: float | None = None,
+              hi: float | None = None, step: float | None = None) -> None:
+        """Put a value (and range) on a slider from here, without an edit, remembering it.
+
+        The browser snaps a value to the slider's step and, since the
+        slider updates while dragged, sends the snapped value back, possibly
+        after later changes: :meth:`_from_user` recognises those.
+        """
+        value = float(value)
+        lo = min(slider.min if lo is None else lo, value)
+        hi = max(slider.max if hi is None else hi, value)
+        sent = self._sent.setdefault(id(slider), [])
+        sent.append(value)
+        del sent[:-8]
+        self._syncing = True
+        try:
+            _set_range(slider, lo, hi, slider.step if step is None else step, value)
+        finally:
+            self._syncing = False
+
+    def _from_user(self, slider: w.FloatSlider, value: float) -> bool:
+        """False for a value the browser only sent back: one set here, snapped to the step."""
+        sent = self._sent.get(id(slider), ())
+        if any(abs(value - v) <= 0.5 * slider.step * (1 + 1e-9) for v in sent):
+            return False
+        self._sent.pop(id(slider), None)
+        return True
 
     def set_joint(self, joint: int) -> None:
         """Choose the joint (the dropdown)."""
@@ -505,30 +644,33 @@ class ComparisonApp(_App):
         """Compare ``method`` in ``column`` (0-based), as the column's dropdown does."""
         self.method_dropdowns[column].value = method
 
-    def _build_readouts(self, names: tuple[str, ...]) -> None:
-        """The readout grid's cells for the compared methods (rebuilt when they change)."""
-        rows = _READOUT_ROWS
-        cells: list[w.Widget] = [_css(w.HTML(""), "scara-readout-label")]
-        for name in names:
-            m = registry.get(name)
-            cells.append(_css(w.HTML(f'<b style="color:{to_hex(m.color)}">'
-                                     f'{html.escape(m.label)}</b>'), "scara-readout-label"))
-        old = list(self._readout_grid.children)
-        self.readouts = {}
-        for key, label in rows:
-            cells.append(_css(w.HTML(label), "scara-readout-label"))
-            for name in names:
-                h = _css(w.HTML(""), "scara-readout", f"scara-readout-{name}-{key}")
-                self.readouts[(name, key)] = h
-                cells.append(h)
-        self._readout_grid.children = cells
-        for cell in old:
-            cell.close()
+    def _readout_html(self, result: ComparisonResult) -> str:
+        """The readout table: a row per quantity, a column per method (cells carry
+        ``scara-readout-{method}-{key}``)."""
+        j = result.joint
+        u = JOINT_UNITS[j]
+        vlim, alim = self.robot.velocity_limits[j], self.robot.acceleration_limits[j]
+        labels = dict(_READOUT_ROWS)
+        labels["peak-v"] += f" <small>≤ {vlim:g}</small>"
+        labels["peak-a"] += f" <small>≤ {alim:g}</small>"
+        labels["violations"] += " <small>(all joints)</small>"
+        cell = 'style="padding:0 0.5em 0 0;white-space:nowrap"'
+        head = "".join(f'<th style="padding:0 0.5em 0 0;line-height:1.1;vertical-align:bottom">'
+                       f'<b style="color:{to_hex(registry.get(n).color)}">'
+                       f'{html.escape(registry.get(n).label)}</b></th>' for n in result.methods)
+        rows = []
+        for key, _ in _READOUT_ROWS:
+            tds = "".join(f'<td class="scara-readout scara-readout-{n}-{key}" {cell}>'
+                          f'{self.readouts[(n, key)]}</td>' for n in result.methods)
+            rows.append(f'<tr><td class="scara-readout-label" {cell}>{labels[key]}</td>{tds}</tr>')
+        return (f'<table style="border-collapse:collapse;line-height:1.3;text-align:left;'
+                f'font-size:90%"><tr><th {cell}></th>{head}</tr>{"".join(rows)}</table>')
 
     def _set_ends_heading(self) -> None:
         takers = self.model.takes("v0")
-        _set_html(self._ends_heading, f"<b>imposed end conditions "
-                                      f"({', '.join(takers) or 'no method takes them'})</b>")
+        _set_html(self._ends_heading, f"<b>virtual points, imposed ends</b> <small>(fa, fb: "
+                                      f"fractions of the end intervals; v0 … af taken by "
+                                      f"{', '.join(takers) or 'no method'})</small>")
 
     @property
     def result(self) -> ComparisonResult:
@@ -537,62 +679,50 @@ class ComparisonApp(_App):
 
     def readout_text(self, method: str, key: str) -> str:
         """A readout as plain text, e.g. ``readout_text("natural", "vf")``."""
-        return html.unescape(_strip_tags(self.readouts[(method, key)].value))
+        return plain_text(self.readouts[(method, key)])
 
     def static_figures(self) -> list[Figure]:
         """The comparison drawn from the model (:func:`~scara_lab.course.plots.comparison_figure`)."""
         fig = Figure(figsize=self.figure.get_size_inches())
-        comparison_figure(self.model, fig=fig)
+        comparison_figure(self.model, fig=fig, fontsize=APP_FONTSIZE)
         return [fig]
 
     def static_summary(self) -> str:
         """The readout grid (end values, peaks, limits) as an HTML table, as the app shows it."""
-        names = self.model.methods
-        head = "".join(f"<th>{html.escape(registry.get(n).label)}</th>" for n in names)
-        rows = "".join(
-            f"<tr><th>{label}</th>"
-            + "".join(f"<td>{self.readouts[(n, key)].value}</td>" for n in names) + "</tr>"
-            for key, label in _READOUT_ROWS)
-        return f"<table><tr><th></th>{head}</tr>{rows}</table>"
+        return self.readout_table.value + self.violations.value
 
     # ------------------------------------------------------------------ handlers
-    def _edit(self, action: Callable[[], Any], revert: Callable[[], None]) -> None:
+    def _edit(self, action: Callable[[], Any], revert: Callable[[], None]) -> bool:
+        """Apply an edit; a refused one is reverted and its reason shown.  True when applied."""
         if self._syncing:
-            return
+            return False
         try:
             result = action()
         except ValueError as exc:
             self._set_status(f"refused: {exc}", error=True)
-            self._syncing = True
+            syncing, self._syncing = self._syncing, True
             try:
                 revert()
             finally:
-                self._syncing = False
-            return
+                self._syncing = syncing
+            return False
         self._set_status("")
         self._refresh(result)
+        return True
 
-    def _on_time(self, i: int, change: dict) -> None:
-        self._edit(lambda: self.model.set_time(i, change["new"]),
-                   lambda: setattr(self.time_sliders[i], "value", float(self.model.t[i])))
-
-    def _on_position(self, i: int, change: dict) -> None:
-        j = self.model.joint
-        self._edit(lambda: self.model.set_position(i, change["new"]),
-                   lambda: setattr(self.position_sliders[i], "value", float(self.model.q[i, j])))
-
-    def _on_fraction(self, key: str, change: dict) -> None:
-        kw = {key: change["new"]}
-        k = 0 if key == "fa" else 1
-        self._edit(lambda: self.model.set_virtual_fractions(**kw),
-                   lambda: setattr(self.fraction_sliders[key], "value",
-                                   self.model.virtual_fractions[k]))
-
-    def _on_end(self, key: str, change: dict) -> None:
-        kw = {key: change["new"]}
-        self._edit(lambda: self.model.set_end_conditions(**kw),
-                   lambda: setattr(self.end_sliders[key], "value",
-                                   self.model.end_conditions()[key]))
+    def _on_slider(self, slider: w.FloatSlider, action: Callable[[float], Any],
+                   shown: Callable[[], float], change: dict) -> None:
+        """A slider moved in the browser: edit the model; a refusal puts the slider back."""
+        if self._syncing:
+            return
+        value = float(change["new"])
+        if not self._from_user(slider, value):
+            # Only the browser's copy of a value set here: the model stays; the slider shows
+            # the model again if it has moved on since.
+            if abs(value - shown()) > 0.5 * slider.step * (1 + 1e-9):
+                self._show(slider, shown())
+            return
+        self._edit(lambda: action(value), lambda: self._show(slider, shown()))
 
     def _on_fastest(self, change: dict) -> None:
         self._edit(lambda: self.model.set_fastest(bool(change["new"])),
@@ -620,9 +750,8 @@ class ComparisonApp(_App):
             return
         # New columns: the plot and the readouts are rebuilt (only here; edits update artists).
         self.figure.clear()
-        self.plot = ComparisonPlot(_comparison_axes(self.figure, len(result.methods)),
-                                   self.robot, result.methods)
-        self._build_readouts(result.methods)
+        self.plot = self._new_plot(result.methods)
+        self._painters[self.figure].invalidate()
         self._set_ends_heading()
         self._set_status(f"comparing {', '.join(result.methods)}")
         self._refresh(result)
@@ -632,6 +761,7 @@ class ComparisonApp(_App):
             return
         result = self.model.set_joint(change["new"])
         self._sync_joint_sliders()
+        self._set_status("")          # a refusal spoke of the other joint's sliders
         self._refresh(result)
 
     def _sync_joint_sliders(self) -> None:
@@ -641,39 +771,77 @@ class ComparisonApp(_App):
         lo, hi = (float(v) for v in r.joint_limits[j])
         vlim, alim = float(r.velocity_limits[j]), float(r.acceleration_limits[j])
         ends = m.end_conditions()
-        self._syncing = True
-        try:
-            for i, s in enumerate(self.position_sliders):
-                _set_range(s, lo, hi, (hi - lo) / 1000.0, float(m.q[i, j]))
-                s.description = f"q[{i}]"
-                s.tooltip = f"{_JOINT_OPTIONS[j][0]} at point {i} [{JOINT_UNITS[j]}]"
-            for key, s in self.end_sliders.items():
-                lim = vlim if key[0] == "v" else alim
-                _set_range(s, -lim, lim, lim / 200.0, ends[key])
-        finally:
-            self._syncing = False
+        for i, s in enumerate(self.position_sliders):
+            self._show(s, float(m.q[i, j]), lo, hi, _nice_step((hi - lo) / 1000.0))
+            s.tooltip = f"{_JOINT_OPTIONS[j][0]} at point {i} [{JOINT_UNITS[j]}]"
+        for key, s in self.end_sliders.items():
+            lim = vlim if key[0] == "v" else alim
+            self._show(s, ends[key], -lim, lim, _nice_step(lim / 200.0))
 
     def _refresh(self, result: ComparisonResult, draw: bool = True) -> None:
         self.plot.update(result)
         j = result.joint
         u = JOINT_UNITS[j]
         vlim, alim = self.robot.velocity_limits[j], self.robot.acceleration_limits[j]
+        self.readouts = {}
         for method in result.methods:
             r = result.readouts[method]
             vals = {"v0": (r.v_start, u + "/s"), "vf": (r.v_end, u + "/s"),
                     "a0": (r.a_start, u + "/s²"), "af": (r.a_end, u + "/s²")}
             for key, (v, unit) in vals.items():
-                _set_html(self.readouts[(method, key)], f"{_num(v)} {unit}")
+                self.readouts[(method, key)] = f"{_num(v)} {unit}"
             pv, pa = r.peak_velocity[j], r.peak_acceleration[j]
-            _set_html(self.readouts[(method, "peak-v")],
-                      _flag(f"{pv:.3f} {u}/s (limit {vlim:g})", pv > vlim * (1 + 1e-9)))
-            _set_html(self.readouts[(method, "peak-a")],
-                      _flag(f"{pa:.3f} {u}/s² (limit {alim:g})", pa > alim * (1 + 1e-9)))
-            _set_html(self.readouts[(method, "violations")], _violations_html(r.violations))
+            self.readouts[(method, "peak-v")] = _flag(f"{pv:.3f} {u}/s", pv > vlim * (1 + 1e-9))
+            self.readouts[(method, "peak-a")] = _flag(f"{pa:.3f} {u}/s²", pa > alim * (1 + 1e-9))
+            count = len(r.violations)
+            self.readouts[(method, "violations")] = (_flag(f"{count} exceeded", True) if count
+                                                     else "0: none")
             fast = " (minimum time)" if method in result.fastest else ""
-            _set_html(self.readouts[(method, "duration")], f"{r.duration:.3f} s{fast}")
+            self.readouts[(method, "duration")] = f"{r.duration:.3f} s{fast}"
+        _set_html(self.readout_table, self._readout_html(result))
+        _set_html(self.violations, _violations_by_method(result))
         _set_html(self.revision, f"update #{result.revision}")
         self._redraw(draw)
+
+
+#: The teach-in's canvases (inches at 100 dpi): Figure 2 beside its controls, Figure 3 under
+#: both, together 934 px wide and within the 647 px of notebook a 1366x768 screen shows.
+_WORKSPACE_SIZE = (5.3, 2.85)
+_PROFILES_SIZE = (9.2, 3.0)
+
+
+def _comparison_size(columns: int) -> tuple[float, float]:
+    """The comparison's canvas (inches at 100 dpi: px / 100): two columns beside the readouts."""
+    return (5.3 if columns <= 2 else 2.65 * columns, 3.6)
+
+
+def _time_ranges(t: np.ndarray) -> list[tuple[float, float]]:
+    """Each time slider's range: between its neighbours' times; the last up to T/2 beyond."""
+    t = np.asarray(t, dtype=float)
+    span = float(t[-1] - t[0])
+    out = []
+    for i in range(t.size):
+        lo = float(t[i - 1]) if i else min(0.0, float(t[0]))
+        hi = float(t[i + 1]) if i + 1 < t.size else float(t[-1]) + 0.5 * span
+        out.append((lo, hi))
+    return out
+
+
+def _violations_by_method(result: ComparisonResult) -> str:
+    """The violated limits, one line each, under each method's name (or that there are none)."""
+    parts = []
+    for name in result.methods:
+        found = result.readouts[name].violations
+        if not found:
+            continue
+        m = registry.get(name)
+        items = "".join(f"<li>{html.escape(str(v))}</li>" for v in found)
+        parts.append(f'<b style="color:{to_hex(m.color)}">{html.escape(m.label)}</b>: '
+                     f'{len(found)} exceeded<ul style="margin:0 0 0.2em 0;padding-left:1.2em">'
+                     f'{items}</ul>')
+    if not parts:
+        return '<span style="color:#555">limits: none exceeded</span>'
+    return f'<div style="font-size:90%;line-height:1.25">{"".join(parts)}</div>'
 
 
 # ---------------------------------------------------------------------- teach-in
@@ -727,84 +895,105 @@ class TeachInApp(_App):
         self.model = (TeachInModel(points, robot, elbow=elbow, method=method)
                       if model is None else model)
         self.robot = self.model.robot
-        self._figures, self._static, self._syncing = [], [], False
+        self._figures, self._static, self._painters, self._syncing = [], [], {}, False
         self._drag: tuple[str, int] | None = None
         self._profiles_drawn, self._profiles_stale, self._profiles_revision = -np.inf, False, 0
-        self.figure, self.figure_view = self._make_figure((9.0, 4.6), "scara-teach-figure")
-        self.workspace = WorkspacePlot(*_workspace_axes(self.figure), self.robot, self.model.elbow)
-        self.profiles_figure, self.profiles_view = self._make_figure((10.5, 5.4),
+        fs = APP_FONTSIZE
+        self.figure, self.figure_view = self._make_figure(_WORKSPACE_SIZE, "scara-teach-figure")
+        self.workspace = WorkspacePlot(*_workspace_axes(self.figure, fs), self.robot,
+                                       self.model.elbow, live=True, fontsize=fs)
+        self.profiles_figure, self.profiles_view = self._make_figure(_PROFILES_SIZE,
                                                                      "scara-teach-profiles")
-        axes, _ = _profile_axes(self.profiles_figure, cartesian=False)
-        self.profiles = ProfilesPlot(axes, self.robot)
+        axes, _ = _profile_axes(self.profiles_figure, cartesian=False, fontsize=fs)
+        self.profiles = ProfilesPlot(axes, self.robot, live=True, fontsize=fs)
+        self._painter(self.figure, lambda: self.workspace)
+        self._painter(self.profiles_figure, lambda: self.profiles)
         canvas = self.figure.canvas
         self._cids = [canvas.mpl_connect("button_press_event", self.on_press),
                       canvas.mpl_connect("motion_notify_event", self.on_motion),
                       canvas.mpl_connect("button_release_event", self.on_release)]
 
-        self.mode = _css(w.ToggleButtons(options=[("add / move", "add"), ("delete", "delete")],
-                                         value="add", description="click",
-                                         style={"button_width": "7.5em"}), "scara-teach-mode")
+        self.mode = _css(w.ToggleButtons(options=[("click: add / move", "add"),
+                                                  ("delete", "delete")],
+                                         value="add", style={"button_width": "auto"},
+                                         tooltips=["a click adds a point, a drag moves one",
+                                                   "a click deletes a point"]),
+                         "scara-teach-mode")
         self.method = _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
                                       value=self.model.method, description="method",
-                                      layout=w.Layout(width="21em")), "scara-teach-method")
-        self.elbow = _css(w.ToggleButtons(options=["right", "left"], value=self.model.elbow,
-                                          description="elbow", style={"button_width": "7.5em"}),
+                                      layout=w.Layout(width="98%"),
+                                      style={"description_width": "4.2em"}), "scara-teach-method")
+        self.elbow = _css(w.ToggleButtons(options=[("elbow right", "right"), ("left", "left")],
+                                          value=self.model.elbow, style={"button_width": "auto"},
+                                          tooltips=["the right-elbow branch of the inverse "
+                                                    "kinematics", "the left-elbow branch"]),
                           "scara-teach-elbow")
         self.selected = _css(w.Dropdown(options=[("—", -1)], value=-1, description="point",
-                                        layout=w.Layout(width="11em")), "scara-teach-selected")
-        text = partial(w.FloatText, layout=w.Layout(width="11em"),
-                       style={"description_width": "3em"})
+                                        layout=w.Layout(width="9em"),
+                                        style={"description_width": "3.6em"}),
+                             "scara-teach-selected")
+        text = partial(w.FloatText, layout=w.Layout(width="8.7em"),
+                       style={"description_width": "2.9em"})
         self.x_text = _css(text(description="x [m]", step=0.01), "scara-teach-x")
         self.y_text = _css(text(description="y [m]", step=0.01), "scara-teach-y")
         self.time_text = _css(text(description="t [s]", step=0.05), "scara-teach-time")
         z0, z1 = self.robot.z_stroke
-        self.z_slider = _css(w.FloatSlider(min=z0, max=z1, step=(z1 - z0) / 200,
-                                           description="z [m]", continuous_update=False,
-                                           readout_format=".3f"), "scara-teach-z")
-        self.phi_slider = _css(w.FloatSlider(min=-2 * np.pi, max=2 * np.pi, step=0.01,
-                                             description="φ [rad]", continuous_update=False,
-                                             readout_format=".2f"), "scara-teach-phi")
+        point_slider = partial(w.FloatSlider, continuous_update=False,
+                               layout=w.Layout(width="98%"), style={"description_width": "3.5em"})
+        self.z_slider = _css(point_slider(min=z0, max=z1, step=(z1 - z0) / 200,
+                                          description="z [m]", readout_format=".3f"),
+                             "scara-teach-z")
+        self.phi_slider = _css(point_slider(min=-2 * np.pi, max=2 * np.pi, step=0.01,
+                                            description="φ [rad]", readout_format=".2f"),
+                               "scara-teach-phi")
         # Section 3: velocity and/or acceleration at the selected point, for the methods that
         # take them there; unticked, the fields show what the method computed (read-only).
-        small = partial(w.FloatText, layout=w.Layout(width="8.5em"),
-                        style={"description_width": "2.6em"}, step=0.01)
+        small = partial(w.FloatText, layout=w.Layout(width="6.3em"),
+                        style={"description_width": "0.9em"}, step=0.01)
         self.rate_checks: dict[str, w.Checkbox] = {}
         self.rate_texts: dict[str, dict[str, w.FloatText]] = {}
         self._rate_boxes = []
         for quantity, prefix, unit in (("velocity", "v", "/s"), ("acceleration", "a", "/s²")):
-            check = _css(w.Checkbox(value=False, description=f"impose {quantity}",
-                                    indent=False, layout=w.Layout(width="14em")),
+            check = _css(w.Checkbox(value=False, description=prefix, indent=False,
+                                    layout=w.Layout(width="2.6em"),
+                                    tooltip=f"impose the tool's {quantity} at this point "
+                                            f"(m{unit}, rad{unit}); unticked: what the method "
+                                            f"computed"),
                          f"scara-teach-impose-{prefix}")
             texts = {}
             for axis, base in (("x", "m"), ("y", "m"), ("z", "m"), ("phi", "rad")):
-                label = f"{prefix}{'φ' if axis == 'phi' else axis}"
-                texts[axis] = _css(small(description=label, tooltip=f"{base}{unit}"),
+                label = "φ" if axis == "phi" else axis
+                texts[axis] = _css(small(description=label,
+                                         tooltip=f"{prefix}{label} [{base}{unit}]"),
                                    f"scara-teach-{prefix}{axis}")
             check.observe(partial(self._on_rate_check, quantity), names="value")
             for text in texts.values():
                 text.observe(partial(self._on_rate_text, quantity), names="value")
             self.rate_checks[quantity], self.rate_texts[quantity] = check, texts
-            self._rate_boxes.append(_css(w.VBox([check, _css(w.GridBox(
-                list(texts.values()), layout=w.Layout(grid_template_columns="8.5em 8.5em",
-                                                      grid_gap="0 0.4em")),
-                "scara-teach-rate-fields")]), "scara-teach-rates"))
-        self.delete_button = _css(w.Button(description="delete selected", icon="trash"),
-                                  "scara-teach-delete")
+            self._rate_boxes.append(_css(w.HBox([check, _css(w.HBox(list(texts.values())),
+                                                             "scara-teach-rate-fields")]),
+                                         "scara-teach-rates"))
+        self.delete_button = _css(w.Button(description="delete point", icon="trash",
+                                           tooltip="delete the selected point",
+                                           layout=w.Layout(width="9.5em")), "scara-teach-delete")
         self.fit_button = _css(w.Button(description="fit times to limits",
-                                        layout=w.Layout(width="12em")), "scara-teach-fit")
+                                        layout=w.Layout(width="10.5em")), "scara-teach-fit")
         self.fastest_button = _css(w.Button(description="fastest timing", icon="bolt",
                                             tooltip="the times (and virtual points) that take "
                                                     "the least time within the limits",
-                                            layout=w.Layout(width="10em")),
+                                            layout=w.Layout(width="9.5em")),
                                    "scara-teach-fastest")
-        self.reset_button = _css(w.Button(description="reset", layout=w.Layout(width="6em")),
+        self.reset_button = _css(w.Button(description="reset", layout=w.Layout(width="5em")),
                                  "scara-teach-reset")
         self.npoints = _css(w.HTML(""), "scara-teach-npoints")
         self.duration = _css(w.HTML(""), "scara-teach-duration")
         self.revision = _css(w.HTML(""), "scara-teach-revision")
         self.peaks = _css(w.HTML(""), "scara-teach-peaks")
-        self.violations = _css(w.HTML(""), "scara-teach-violations")
-        self.status = _css(w.HTML(""), "scara-teach-status")
+        self.violations = _css(w.HTML("", layout=w.Layout(max_height="6.5em", overflow="auto")),
+                               "scara-teach-violations")
+        self.status = _css(w.HTML("", layout=w.Layout(height="2.7em", overflow="auto",
+                                                      flex="1 1 20em")),
+                           "scara-teach-status")
 
         self.method.observe(self._on_method, names="value")
         self.elbow.observe(self._on_elbow, names="value")
@@ -817,26 +1006,39 @@ class TeachInApp(_App):
         self.fastest_button.on_click(lambda _: self.fastest_times())
         self.reset_button.on_click(lambda _: self.reset())
 
-        point_box = _css(w.VBox([self.selected, self.x_text, self.y_text, self.time_text,
-                                 self.z_slider, self.phi_slider, *self._rate_boxes,
-                                 self.delete_button]),
-                         "scara-teach-point")
+        def row(children: list[w.Widget]) -> w.HBox:
+            return _css(w.HBox(children, layout=w.Layout(flex_flow="row wrap",
+                                                         align_items="center")), "scara-teach-row")
+
+        self._point_fields = [self.x_text, self.y_text, self.time_text, self.z_slider,
+                              self.phi_slider, *self._rate_boxes]
+        point_box = _css(w.VBox([
+            row([self.selected, self.delete_button]),
+            row([self.x_text, self.y_text, self.time_text]),
+            self.z_slider, self.phi_slider,
+            *self._rate_boxes,
+        ]), "scara-teach-point")
         summary = _css(w.HBox([self.npoints, self.duration, self.revision],
-                              layout=w.Layout(grid_gap="0 2em")), "scara-teach-summary")
-        side = _css(w.VBox([self.mode, self.method, self.elbow,
-                            _css(w.HBox([self.fit_button, self.fastest_button,
-                                         self.reset_button],
-                                        layout=w.Layout(flex_flow="row wrap")),
+                              layout=w.Layout(grid_gap="0 1.5em", flex="0 0 auto")),
+                       "scara-teach-summary")
+        side = _css(w.VBox([row([self.mode, self.elbow]), self.method,
+                            _css(row([self.fit_button, self.fastest_button, self.reset_button]),
                                  "scara-teach-buttons"), point_box],
-                           layout=w.Layout(min_width="24em")),
+                           layout=w.Layout(flex="1 1 25em", min_width="24em", max_width="34em",
+                                           margin="0 0 0 0.5em")),
                     "scara-teach-controls")
-        # The figure with what a click changes right under it; the controls beside it,
-        # or below when the notebook is narrow (wrap).
-        left = _css(w.VBox([self.figure_view, summary, self.status]), "scara-teach-main")
+        # Figure 2 with the controls beside it, what a click changed under it, then Figure 3:
+        # both figures on the screen together, so that a click shows at once what the joints
+        # must do.  The peaks and the violated limits follow below.
         self.widget = _css(w.VBox([
-            _css(w.HBox([left, side], layout=w.Layout(flex_flow="row wrap")), "scara-teach-top"),
-            _css(w.VBox([self.peaks, self.violations]), "scara-teach-readouts"),
+            _css(w.HBox([_css(w.VBox([self.figure_view]), "scara-teach-main"), side],
+                        layout=w.Layout(flex_flow="row wrap", align_items="flex-start")),
+                 "scara-teach-top"),
+            _css(w.HBox([summary, self.status], layout=w.Layout(grid_gap="0 1.5em",
+                                                                align_items="flex-start")),
+                 "scara-teach-line"),
             self.profiles_view,
+            _css(w.VBox([self.peaks, self.violations]), "scara-teach-readouts"),
         ]), "scara-teach-app")
         self._set_status("click in the workspace to add a point; drag a point to move it")
         self._refresh(draw=False)
@@ -856,9 +1058,11 @@ class TeachInApp(_App):
         """Figures 2 and 3 drawn from the model (:func:`~scara_lab.course.plots.figure2`, ``figure3``)."""
         r, points = self.model.result, self.model.points()
         fig2 = Figure(figsize=self.figure.get_size_inches())
-        figure2(points, self.robot, r.elbow, trajectory=r.trajectory, fig=fig2)
+        figure2(points, self.robot, r.elbow, trajectory=r.trajectory, fig=fig2,
+                fontsize=APP_FONTSIZE)
         fig3 = Figure(figsize=self.profiles_figure.get_size_inches())
-        figure3(r.trajectory, self.robot, points=points, cartesian=False, fig=fig3)
+        figure3(r.trajectory, self.robot, points=points, cartesian=False, fig=fig3,
+                fontsize=APP_FONTSIZE)
         return [fig2, fig3]
 
     def static_summary(self) -> str:
@@ -1177,7 +1381,7 @@ class TeachInApp(_App):
                      if i is not None else np.zeros(4))
             for text, v in zip(self.rate_texts[quantity].values(), shown):
                 text.disabled = not check.value
-                text.value = round(float(v), 4)
+                text.value = round(float(v), 3)
             check.tooltip = ("" if takes else
                              f"the {m.method} method takes no {quantity} at this point")
 
@@ -1193,6 +1397,11 @@ class TeachInApp(_App):
             for widget in (self.x_text, self.y_text, self.time_text, self.z_slider,
                            self.phi_slider, self.delete_button):
                 widget.disabled = i is None
+            # No point selected ("—"): no fields, rather than a deleted point's old values.
+            shown = "hidden" if i is None else "visible"
+            for widget in self._point_fields:
+                if widget.layout.visibility != shown:
+                    widget.layout.visibility = shown
             if i is not None:
                 x, y, z, phi = m.poses[i]
                 self.x_text.value = round(float(x), 4)
@@ -1223,12 +1432,7 @@ class TeachInApp(_App):
         _set_html(self.revision, f"trajectory #{r.revision} ({r.method})")
         _set_html(self.peaks, _peaks_html(r, self.robot))
         _set_html(self.violations, _violations_html(r.violations))
-        if not redraw_profiles:
-            self.figure.canvas.draw_idle()
-            if self._static and _in_kernel():
-                self._redraw()
-        else:
-            self._redraw(draw)
+        self._redraw(draw, figures=None if redraw_profiles else [self.figure])
 
 
 # ---------------------------------------------------------------------- helpers
@@ -1241,6 +1445,15 @@ def _set_range(s: w.FloatSlider, lo: float, hi: float, step: float, value: float
         s.min, s.max = lo, hi
         s.step = step
         s.value = value
+
+
+def _nice_step(step: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``step``: slider values stay round numbers."""
+    k = math.floor(math.log10(step))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0 ** k <= step * (1 + 1e-12):
+            return float(f"{m * 10.0 ** k:.12g}")
+    return float(f"{10.0 ** k:.12g}")
 
 
 def _set_html(widget: w.HTML, value: str) -> None:
@@ -1284,6 +1497,26 @@ def _peaks_html(r: TeachResult, robot: Scara) -> str:
 
 def _strip_tags(s: str) -> str:
     return re.sub(r"<[^>]+>", " ", s).replace("  ", " ").strip()
+
+
+def _code_spans(escaped: str) -> str:
+    """`name` (as the core's messages quote arguments) as <code>name</code>, in escaped HTML."""
+    return re.sub(r"`([^`<>]+)`", r"<code>\1</code>", escaped)
+
+
+def plain_text(markup: str) -> str:
+    """The text an HTML readout shows, without its markup.
+
+    List items and table rows go on lines of their own (an item starts with
+    "• "), table cells are separated by two spaces, and entities are decoded:
+    ``plain_text("<b>6</b> points") == "6 points"``.
+    """
+    s = re.sub(r"(?i)<li[^>]*>", "\n• ", markup)
+    s = re.sub(r"(?i)<br\s*/?>|</tr>|</p>|</div>", "\n", s)
+    s = re.sub(r"(?i)</t[dh]>", "  ", s)
+    s = re.sub(r"<[^>]+>", "", s)
+    lines = [re.sub(r"[ \t]+", " ", html.unescape(line)).strip() for line in s.split("\n")]
+    return "\n".join(line for line in lines if line)
 
 
 def _in_kernel() -> bool:
