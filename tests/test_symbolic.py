@@ -7,6 +7,8 @@ virtual_point_spline, which is itself checked against scipy's
 make_interp_spline and a dense coefficient solve in test_splines.py.
 """
 
+import re
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -305,8 +307,47 @@ def test_markdown_table():
     lines = text.splitlines()
     assert lines[0].startswith("| entry |")
     assert len(lines) == 2 + len(compare_with_paper(4))
-    assert r"\Delta t_{2}" in text and "❌" in text and "✅" in text
+    # ✓/✗, not emoji (empty boxes where no emoji font is installed), right after the entry.
+    assert r"\Delta t_{2}" in text and "✗" in text and "✓" in text
+    assert "❌" not in text and "✅" not in text
+    assert lines[0].startswith("| entry | agrees? |")
     assert latex(dt(3)) == r"\Delta t_{3}" and latex(None) == r"\text{—}"
+
+
+@pytest.mark.parametrize("n, rest", [(2, False), (3, False), (5, False), (5, True)])
+def test_table_formulas_are_broken_into_lines_that_fit(n, rest):
+    # Issue 16: the tables were 1300-1465 px wide in a 968 px output area.
+    from scara_lab.course.symbolic import (TABLE_LINE_WIDTH, _latex_width, latex_lines,
+                                           signed_terms, split_fraction)
+
+    for r in compare_with_paper(n, rest_to_rest=rest):
+        for expr in (r.printed, r.derived, r.difference):
+            if expr is None:
+                continue
+            # The pieces printed are the expression: signed terms sum to it, and a split
+            # fraction c/d * s is the term.
+            terms = signed_terms(expr)
+            assert sp.simplify(sum(sg * t for sg, t in terms) - expr) == 0
+            for _, t in terms:
+                parts = split_fraction(t)
+                if parts is not None:
+                    c, d, s_ = parts
+                    assert sp.simplify(c / d * s_ - t) == 0
+            # Broken only when too wide (the browser test checks the rendered widths).
+            tex = latex_lines(expr)
+            assert (tex == latex(expr)) == (_latex_width(latex(expr)) <= TABLE_LINE_WIDTH)
+
+
+def test_latex_lines_keep_short_formulas_and_the_terms_order():
+    from scara_lab.course.symbolic import latex_lines
+
+    x = sp.Symbol("x")
+    assert latex_lines(x + 1) == latex(x + 1)
+    long = sum(sp.Symbol(f"a_{k}") * dt(k) for k in range(1, 9))
+    tex = latex_lines(long, width=20)
+    assert tex.startswith(r"\begin{aligned}&\textstyle ") and tex.count(r"\\&") >= 2
+    flat = re.sub(r"\\begin\{aligned\}|\\end\{aligned\}|\\textstyle|\\\\|&|\s", "", tex)
+    assert flat == re.sub(r"\s", "", latex(long))
 
 
 @pytest.mark.parametrize("bad", [1, 0, -3, 2.5, "4", True, None])

@@ -94,6 +94,8 @@ Manipulators*, McGraw-Hill, 1996, section 5.2 (the paper's section 2).
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Callable, Literal
@@ -124,6 +126,10 @@ __all__ = [
     "tidy",
     "latex",
     "markdown_table",
+    "latex_lines",
+    "signed_terms",
+    "split_fraction",
+    "TABLE_LINE_WIDTH",
 ]
 
 Superdiagonal = Literal["literal", "intended"]
@@ -835,24 +841,147 @@ def latex(expr: sp.Expr | None) -> str:
     return sp.latex(expr, symbol_names=names)
 
 
+#: Width of a formula line in the errata table, in characters as they appear (a subscript
+#: counts for less, a fraction for its wider part): three formula columns of that width fit
+#: JupyterLab's output area on a 1366x768 screen with the file browser open (about 930 px).
+TABLE_LINE_WIDTH = 26
+
+
+def _latex_width(tex: str) -> float:
+    """Rough width of rendered LaTeX, in characters of the body font."""
+    width, i = 0.0, 0
+    while i < len(tex):
+        c = tex[i]
+        if tex.startswith(r"\frac", i):
+            num, j = _braced(tex, i + 5)
+            den, j = _braced(tex, j)
+            width += max(_latex_width(num), _latex_width(den)) + 0.5
+            i = j
+        elif c in "_^":
+            arg, i = _braced(tex, i + 1) if tex[i + 1:i + 2] == "{" else (tex[i + 1], i + 2)
+            width += 0.7 * _latex_width(arg)
+        elif c == "\\":
+            name = re.match(r"\\([A-Za-z]+|.)", tex[i:]).group(1)
+            i += 1 + len(name)
+            if name in ("left", "right"):
+                continue
+            if name in ("dot", "ddot"):
+                continue                      # the accent sits on the next symbol
+            if name == "text":
+                arg, i = _braced(tex, i)
+                width += len(arg)
+                continue
+            width += 1.0 if len(name) > 1 or name.isalpha() else 0.3
+        elif c in "{} ":
+            i += 1
+        else:
+            width += 1.6 if c in "+-=" else 1.0
+            i += 1
+    return width
+
+
+def _braced(tex: str, i: int) -> tuple[str, int]:
+    """The ``{...}`` group starting at ``tex[i]`` and the index after it."""
+    if tex[i:i + 1] != "{":
+        return tex[i:i + 1], i + 1
+    depth = 0
+    for j in range(i, len(tex)):
+        depth += {"{": 1, "}": -1}.get(tex[j], 0)
+        if depth == 0:
+            return tex[i + 1:j], j + 1
+    raise ValueError(f"unbalanced braces in {tex!r}")
+
+
+def signed_terms(expr: sp.Expr) -> list[tuple[int, sp.Expr]]:
+    """The terms of a sum as :func:`latex` prints them: ``(sign, term)`` with ``sum(sign * term) == expr``.
+
+    The first term keeps its own sign (``sign`` 1); a later one that prints with a
+    minus is given as ``(-1, -term)``.
+    """
+    out = []
+    for k, term in enumerate(sp.Add.make_args(expr) if not isinstance(expr, sp.Add)
+                             else expr.as_ordered_terms()):
+        if k and term.could_extract_minus_sign():
+            out.append((-1, -term))
+        else:
+            out.append((1, term))
+    return out
+
+
+def split_fraction(term: sp.Expr) -> tuple[sp.Expr, sp.Expr, sp.Expr] | None:
+    """``term`` as ``coefficient / denominator × sum``, or None when it is no such fraction.
+
+    So that a fraction with a long numerator can be printed as
+    ``c/d (…)`` with the sum broken into lines: ``c / d * s == term``.
+    """
+    num, den = sp.fraction(term)
+    coeff, rest = num.as_coeff_Mul()
+    if not isinstance(rest, sp.Add):
+        return None
+    return coeff, den, rest
+
+
+def latex_lines(expr: sp.Expr | None, width: float = TABLE_LINE_WIDTH) -> str:
+    r"""LaTeX for ``expr`` (as :func:`latex`), broken between its terms into lines of ``width``.
+
+    A sum wider than ``width`` becomes ``\begin{aligned}&t_1 + t_2\\&- t_3 …\end{aligned}``,
+    each line starting with its sign, the terms in the order :func:`latex` prints them
+    (:func:`signed_terms`).  A term that is still too wide, a fraction whose numerator is
+    a sum, is printed as ``\frac{c}{d}\left(…\right)`` with the sum broken in the same
+    way (:func:`split_fraction`).  Anything that fits is :func:`latex` itself.
+    """
+    whole = latex(expr)
+    if expr is None or _latex_width(whole) <= width:
+        return whole
+    terms = signed_terms(expr)
+    if len(terms) == 1:
+        return _wide_term(terms[0][1], width)
+    lines: list[str] = []
+    for k, (sign, term) in enumerate(terms):
+        tex = _wide_term(term, width)
+        tex = tex if k == 0 else ("- " if sign < 0 else "+ ") + tex
+        if lines and _latex_width(lines[-1] + " " + tex) <= width:
+            lines[-1] += " " + tex
+        else:
+            lines.append(tex)
+    if len(lines) == 1:
+        return lines[0]
+    # (text style in every line, as the formulas of one line have it inline)
+    return r"\begin{aligned}&\textstyle " + r"\\&\textstyle ".join(lines) + r"\end{aligned}"
+
+
+def _wide_term(term: sp.Expr, width: float) -> str:
+    """One term of a sum: as it prints, or split as ``c/d (sum)`` when too wide."""
+    tex = latex(term)
+    parts = None if _latex_width(tex) <= width else split_fraction(term)
+    if parts is None:
+        return tex
+    coeff, den, rest = parts
+    head = latex(coeff) if den == 1 else rf"\frac{{{latex(coeff)}}}{{{latex(den)}}}"
+    inner = latex_lines(rest, max(width - _latex_width(head) - 2, 12))
+    return rf"{head}\left({inner}\right)"
+
+
 def markdown_table(rows: list[ComparisonRow], show_difference: bool = True) -> str:
     r"""The errata table as Markdown with inline LaTeX (for ``IPython.display.Markdown``).
 
-    Columns: entry, printed formula, printed, derived, agrees? and, if
-    ``show_difference``, printed − derived.
+    Columns: entry (with the printed formula's name), agrees? (✓ or ✗), printed,
+    derived and, if ``show_difference``, printed − derived.  Formulas wider than
+    :data:`TABLE_LINE_WIDTH` are broken between their terms (:func:`latex_lines`), so
+    that the table fits a laptop's notebook.
     """
-    head = ["entry", "formula", "printed", "derived", "agrees?"]
+    head = ["entry", "agrees?", "printed", "derived"]
     if show_difference:
         head.append("printed − derived")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         derived = tidy(r.derived) if r.entry.startswith("b") else r.derived
-        cells = [f"`{r.entry}`", f"${r.formula}$" if r.formula else "—",
-                 f"${latex(r.printed)}$", f"${latex(derived)}$",
-                 "✅" if r.agrees else "❌"]
+        entry = f"`{r.entry}`" + (f" ${r.formula}$" if r.formula else "")
+        cells = [entry, "✓" if r.agrees else "✗",
+                 f"${latex_lines(r.printed)}$", f"${latex_lines(derived)}$"]
         if show_difference:
             cells.append("" if r.agrees else
-                         (f"${latex(r.difference)}$" if r.difference is not None else "")
+                         (f"${latex_lines(r.difference)}$" if r.difference is not None else "")
                          + (f" ({r.note})" if r.note else ""))
         lines.append("| " + " | ".join(c.replace("|", r"\|") for c in cells) + " |")
     return "\n".join(lines)
