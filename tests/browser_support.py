@@ -418,23 +418,87 @@ def wait_text_changed(locator: Any, before: str, timeout: float = 30_000) -> str
     return locator.inner_text().strip()
 
 
-def drag_slider(page: Any, slider: Any, fraction: float) -> None:
-    """Drag an ipywidgets slider's handle by ``fraction`` of its track, with the mouse.
+def wait_selector_text_changed(page: Any, selector: str, before: str,
+                               timeout: float = 30_000) -> str:
+    """Wait until the text of the first element matching ``selector`` is not ``before``.
 
-    The sliders have ``continuous_update=False``: the value goes to the
-    kernel once, on release, as when a student lets go of the handle.
+    By selector, not by element: an HTML readout's cells are new elements
+    after each update.
+    """
+    page.wait_for_function(
+        "([sel, before]) => { const el = document.querySelector(sel);"
+        " return el !== null && el.innerText.trim() !== before; }",
+        arg=[selector, before.strip()], timeout=timeout, polling=100)
+    return page.locator(selector).first.inner_text().strip()
+
+
+def slider_handle_centre(slider: Any) -> tuple[float, float]:
+    """Where the handle of an ipywidgets slider is, in page pixels."""
+    hb = slider.locator(".noUi-handle").first.bounding_box()
+    return hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
+
+
+def slider_track(slider: Any) -> dict:
+    """The bounding box of a slider's track."""
+    return slider.locator(".noUi-target, .slider-container").first.bounding_box()
+
+
+def drag_slider(page: Any, slider: Any, fraction: float | None = None, pixels: float | None = None,
+                steps: int = 5, release: bool = True) -> tuple[float, float]:
+    """Drag an ipywidgets slider's handle by ``fraction`` of its track (or by ``pixels``).
+
+    The course's sliders update while dragged (each move may send a
+    value).  With ``release=False`` the mouse stays down at the end (the
+    caller releases it); returns where the mouse is.
     """
     slider.scroll_into_view_if_needed()
-    handle = slider.locator(".noUi-handle").first
-    track = slider.locator(".noUi-target, .slider-container").first
-    hb, tb = handle.bounding_box(), track.bounding_box()
-    x0, y0 = hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2
-    x1 = min(max(x0 + fraction * tb["width"], tb["x"] + 1), tb["x"] + tb["width"] - 1)
+    x0, y0 = slider_handle_centre(slider)
+    tb = slider_track(slider)
+    dx = pixels if pixels is not None else fraction * tb["width"]
+    x1 = x0 + dx
     page.mouse.move(x0, y0)
     page.mouse.down()
-    for k in range(1, 6):
-        page.mouse.move(x0 + k * (x1 - x0) / 5, y0)
-    page.mouse.up()
+    for k in range(1, steps + 1):
+        page.mouse.move(x0 + k * (x1 - x0) / steps, y0)
+    if release:
+        page.mouse.up()
+    return x1, y0
+
+
+def notebook_viewport(page: Any) -> dict:
+    """What of the notebook the window shows: the notebook panel's scrolling area (page pixels)."""
+    return page.locator(".jp-NotebookPanel-notebook").first.bounding_box()
+
+
+def outside(box: dict | None, area: dict, tolerance: float = 1.0) -> list[str]:
+    """How ``box`` sticks out of ``area`` ("left", "right", "top", "bottom"); [] when inside."""
+    if box is None:
+        return ["not rendered"]
+    out = []
+    if box["x"] < area["x"] - tolerance:
+        out.append("left")
+    if box["x"] + box["width"] > area["x"] + area["width"] + tolerance:
+        out.append("right")
+    if box["y"] < area["y"] - tolerance:
+        out.append("top")
+    if box["y"] + box["height"] > area["y"] + area["height"] + tolerance:
+        out.append("bottom")
+    return out
+
+
+def assert_inside(page: Any, items: dict[str, Any], area: dict, what: str) -> None:
+    """Every locator of ``items`` (name -> locator) lies inside ``area``, or an error naming them."""
+    bad = {}
+    for name, loc in items.items():
+        sides = outside(loc.bounding_box(), area)
+        if sides:
+            bad[name] = (sides, loc.bounding_box())
+    assert not bad, f"outside {what} {area}: {bad}"
+
+
+def file_browser_open(page: Any) -> bool:
+    """True when JupyterLab's left sidebar shows the file browser (as a student has it)."""
+    return page.locator(".jp-FileBrowser").first.is_visible()
 
 
 def save_screenshot(page: Any, name: str, element: Any | None = None) -> Path:
@@ -449,3 +513,69 @@ def save_screenshot(page: Any, name: str, element: Any | None = None) -> Path:
         element.evaluate("el => el.scrollIntoView({block: 'start'})", timeout=5_000)
     page.screenshot(path=str(path), timeout=15_000)
     return path
+
+
+# ---------------------------------------------------------------------- latency probes
+#: JavaScript: record every input event of the page (type, performance.now()), once per page.
+INPUT_PROBE = """() => {
+    if (window.__scaraInputs) return;
+    window.__scaraInputs = [];
+    for (const type of ['pointerdown', 'pointermove', 'pointerup', 'keydown', 'contextmenu']) {
+        window.addEventListener(type, () => window.__scaraInputs.push([type, performance.now()]),
+                                {capture: true, passive: true});
+    }
+    // A cheap fingerprint of a canvas' pixels (every 5th pixel, position-weighted).
+    window.__scaraChecksum = el => {
+        const d = el.getContext('2d').getImageData(0, 0, el.width, el.height).data;
+        let s = 0;
+        for (let i = 0; i < d.length; i += 20) s = (s * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) | 0;
+        return s;
+    };
+}"""
+
+#: JavaScript: from now on, note when ``el`` (a canvas) is drawn on and its fingerprint after it.
+DRAW_PROBE = """el => {
+    if (el.__scaraFrames) return;
+    const ctx = el.getContext('2d');
+    const draw = ctx.drawImage;
+    el.__scaraFrames = [];
+    ctx.drawImage = function (...args) {
+        const out = draw.apply(this, args);
+        el.__scaraFrames.push([performance.now(), window.__scaraChecksum(el)]);
+        return out;
+    };
+}"""
+
+
+def install_probes(page: Any, *canvases: Any) -> None:
+    """Record the page's input events and every draw on ``canvases`` (for :func:`input_to_pixels`)."""
+    page.evaluate(INPUT_PROBE)
+    for canvas in canvases:
+        canvas.evaluate(DRAW_PROBE)
+
+
+def input_to_pixels(page: Any, canvas: Any, act: Any, since: str = "pointerdown",
+                    timeout: float = 15_000) -> float:
+    """Milliseconds from an input event to the first draw that changes ``canvas``' pixels.
+
+    ``act()`` performs the input (Playwright mouse or keyboard calls); the
+    clock starts at the first event of type ``since`` it produces
+    (``"pointerdown"``, ``"pointermove"``, ``"pointerup"``, ``"keydown"``)
+    and stops at the first drawing on the canvas, after that event, whose
+    pixels differ from those before ``act()``.  Both times are the page's
+    ``performance.now()``, taken in the page itself: the test process'
+    polling does not enter the figure.  Needs :func:`install_probes` first.
+    """
+    handle = canvas.element_handle(timeout=timeout)
+    n_frames, checksum, n_inputs = handle.evaluate(
+        "el => [el.__scaraFrames.length, window.__scaraChecksum(el), window.__scaraInputs.length]")
+    act()
+    found = page.wait_for_function(
+        """([el, n, sum, k, since]) => {
+            const start = window.__scaraInputs.slice(k).find(e => e[0] === since);
+            if (!start) return false;
+            const frame = el.__scaraFrames.slice(n).find(f => f[0] >= start[1] && f[1] !== sum);
+            return frame ? frame[0] - start[1] : false;
+        }""",
+        arg=[handle, n_frames, checksum, n_inputs, since], timeout=timeout, polling="raf")
+    return float(found.json_value())

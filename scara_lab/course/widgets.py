@@ -446,7 +446,7 @@ class ComparisonApp(_App):
         slider = partial(w.FloatSlider, continuous_update=True, readout_format=".3f",
                          style={"description_width": "2.6em"}, layout=w.Layout(**full))
         self.joint_dropdown = _css(w.Dropdown(options=_JOINT_OPTIONS, value=m.joint,
-                                              description="joint", layout=w.Layout(width="50%"),
+                                              description="joint", layout=w.Layout(width="45%"),
                                               style={"description_width": "2.6em"}),
                                    "scara-compare-joint")
         self.time_sliders = [
@@ -498,8 +498,7 @@ class ComparisonApp(_App):
         # One HTML table for all readouts: one message and one layout per update, and compact
         # rows (a widget per cell would be a 28 px row each).
         self.readouts: dict[tuple[str, str], str] = {}
-        self.readout_table = _css(w.HTML("", layout=w.Layout(width="100%")),
-                                  "scara-compare-readouts")
+        self.readout_table = _css(w.HTML(""), "scara-compare-readouts")
         self.revision = _css(w.HTML(""), "scara-compare-revision")
         self.status = _css(w.HTML("", layout=w.Layout(height="2.6em", overflow="auto",
                                                       flex="1 1 auto")),
@@ -512,7 +511,7 @@ class ComparisonApp(_App):
         self.fastest_toggle = _css(w.ToggleButton(
             value=self.model.fastest, description="minimum-time version", icon="bolt",
             tooltip="show each method that can be retimed with the times that take the least "
-                    "time within the robot's limits", layout=w.Layout(width="50%")),
+                    "time within the robot's limits", layout=w.Layout(width="55%")),
             "scara-compare-fastest")
         self.fastest_toggle.observe(self._on_fastest, names="value")
 
@@ -654,7 +653,7 @@ class ComparisonApp(_App):
         labels["peak-v"] += f" <small>≤ {vlim:g}</small>"
         labels["peak-a"] += f" <small>≤ {alim:g}</small>"
         labels["violations"] += " <small>(all joints)</small>"
-        cell = 'style="padding:0 0.5em 0 0;white-space:nowrap"'
+        cell = 'style="padding:0 0.5em 0 0"'
         head = "".join(f'<th style="padding:0 0.5em 0 0;line-height:1.1;vertical-align:bottom">'
                        f'<b style="color:{to_hex(registry.get(n).color)}">'
                        f'{html.escape(registry.get(n).label)}</b></th>' for n in result.methods)
@@ -662,15 +661,15 @@ class ComparisonApp(_App):
         for key, _ in _READOUT_ROWS:
             tds = "".join(f'<td class="scara-readout scara-readout-{n}-{key}" {cell}>'
                           f'{self.readouts[(n, key)]}</td>' for n in result.methods)
-            rows.append(f'<tr><td class="scara-readout-label" {cell}>{labels[key]}</td>{tds}</tr>')
+            rows.append(f'<tr><td class="scara-readout-label" style="padding:0 0.5em 0 0;'
+                        f'white-space:nowrap">{labels[key]}</td>{tds}</tr>')
         return (f'<table style="border-collapse:collapse;line-height:1.3;text-align:left;'
                 f'font-size:90%"><tr><th {cell}></th>{head}</tr>{"".join(rows)}</table>')
 
     def _set_ends_heading(self) -> None:
         takers = self.model.takes("v0")
-        _set_html(self._ends_heading, f"<b>virtual points, imposed ends</b> <small>(fa, fb: "
-                                      f"fractions of the end intervals; v0 … af taken by "
-                                      f"{', '.join(takers) or 'no method'})</small>")
+        _set_html(self._ends_heading, f"<b>virtual points, imposed ends</b> <small>(v0 … af: "
+                                      f"{', '.join(takers) or 'no method takes them'})</small>")
 
     @property
     def result(self) -> ComparisonResult:
@@ -789,15 +788,18 @@ class ComparisonApp(_App):
             vals = {"v0": (r.v_start, u + "/s"), "vf": (r.v_end, u + "/s"),
                     "a0": (r.a_start, u + "/s²"), "af": (r.a_end, u + "/s²")}
             for key, (v, unit) in vals.items():
-                self.readouts[(method, key)] = f"{_num(v)} {unit}"
+                self.readouts[(method, key)] = f"{_num(v)}\u00a0{unit}"
             pv, pa = r.peak_velocity[j], r.peak_acceleration[j]
-            self.readouts[(method, "peak-v")] = _flag(f"{pv:.3f} {u}/s", pv > vlim * (1 + 1e-9))
-            self.readouts[(method, "peak-a")] = _flag(f"{pa:.3f} {u}/s²", pa > alim * (1 + 1e-9))
+            # (a no-break space between number and unit: the table may wrap, never inside)
+            self.readouts[(method, "peak-v")] = _flag(f"{pv:.3f}\u00a0{u}/s",
+                                                      pv > vlim * (1 + 1e-9))
+            self.readouts[(method, "peak-a")] = _flag(f"{pa:.3f}\u00a0{u}/s²",
+                                                      pa > alim * (1 + 1e-9))
             count = len(r.violations)
             self.readouts[(method, "violations")] = (_flag(f"{count} exceeded", True) if count
                                                      else "0: none")
             fast = " (minimum time)" if method in result.fastest else ""
-            self.readouts[(method, "duration")] = f"{r.duration:.3f} s{fast}"
+            self.readouts[(method, "duration")] = f"{r.duration:.3f}\u00a0s{fast}"
         _set_html(self.readout_table, self._readout_html(result))
         _set_html(self.violations, _violations_by_method(result))
         _set_html(self.revision, f"update #{result.revision}")
@@ -812,7 +814,7 @@ _PROFILES_SIZE = (9.2, 3.0)
 
 def _comparison_size(columns: int) -> tuple[float, float]:
     """The comparison's canvas (inches at 100 dpi: px / 100): two columns beside the readouts."""
-    return (5.3 if columns <= 2 else 2.65 * columns, 3.6)
+    return (5.3 if columns <= 2 else 2.65 * columns, 3.5)
 
 
 def _time_ranges(t: np.ndarray) -> list[tuple[float, float]]:
@@ -1515,7 +1517,7 @@ def plain_text(markup: str) -> str:
     s = re.sub(r"(?i)<br\s*/?>|</tr>|</p>|</div>", "\n", s)
     s = re.sub(r"(?i)</t[dh]>", "  ", s)
     s = re.sub(r"<[^>]+>", "", s)
-    lines = [re.sub(r"[ \t]+", " ", html.unescape(line)).strip() for line in s.split("\n")]
+    lines = [re.sub(r"[ \t\u00a0]+", " ", html.unescape(line)).strip() for line in s.split("\n")]
     return "\n".join(line for line in lines if line)
 
 
