@@ -2,10 +2,18 @@
 
 5. Notebook 05's slider update — the comparison app's slider moved, both
    splines recomputed for all joints, the readouts rewritten and the figure
-   redrawn with Agg — against a bare redraw of the same figure
-   (``fig.canvas.draw()``).  Goals: <= 1.5x, and the update under 50 ms.
+   painted with Agg (issue 16: blitted, or only the axes whose limits changed
+   redrawn) — against a bare redraw of the same figure (``fig.canvas.draw()``,
+   of a twin app's, so as not to spoil the app's cached picture).  Goals: <= 1.5x, and the update under 50 ms.
    The update cycles through the kinds of slider a student moves: a
    position, a time, a virtual point's placement and an end velocity.
+5b. Notebook 06's click (issue 16), kernel side: add a point in the plane, delete
+   it with a right click, insert one in the z panel and delete it, each with
+   the model's recompute, the readouts and the painting of both figures under
+   Agg (:class:`~scara_lab.course.plots.FramePainter`: blits, or a redraw of
+   the axes whose limits changed) against full redraws of both figures
+   (``fig.canvas.draw()`` twice: what every click cost before).  Goal: <= 1x.
+   The browser's side is ``bench_browser.py``.
 6. The peak memory of a kernel that ran notebook 06 (the teach-in with its
    two interactive figures), run with nbclient in a fresh kernel; the kernel
    reports its own peak resident set (``resource.getrusage``) in a cell
@@ -56,13 +64,18 @@ def slider_rows(quick: bool = False) -> list[Row]:
     from scara_lab.course.widgets import ComparisonApp
 
     app = ComparisonApp()
+    # The bare redraw is of a twin figure: drawing the app's own would make the app's next
+    # update render everything again (a draw by someone else invalidates its cached picture).
+    twin = ComparisonApp()
     move = _slider_cycle(app)
     revision = app.result.revision
     repeat = 9 if quick else 25
-    row = ratio_row("notebook 05 slider update (both splines + readouts + Agg redraw)",
-                    "fig.canvas.draw() of the same figure", move, app.figure.canvas.draw,
+    row = ratio_row("notebook 05 slider update (both splines + readouts + painting, Agg)",
+                    "fig.canvas.draw() of the same figure", move, twin.figure.canvas.draw,
                     goal=1.5, repeat=repeat,
-                    detail="position, time, virtual-point and end-velocity sliders in turn")
+                    detail="position, time, virtual-point and end-velocity sliders in turn; "
+                           "painting blits or redraws the axes whose limits changed")
+    twin.close()
     # Every call recomputed (a slider that did not fire would make the update look free).
     assert app.result.revision - revision >= repeat + 1, "a slider move did not recompute"
     absolute = Row("notebook 05 slider update, absolute", f"{UPDATE_BUDGET_S * 1e3:.0f} ms budget",
@@ -71,6 +84,40 @@ def slider_rows(quick: bool = False) -> list[Row]:
                    f"median {row.ours_s * 1e3:.1f} ms per update")
     app.close()
     return [row, absolute]
+
+
+def teach_click_rows(quick: bool = False) -> list[Row]:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from scara_lab.course.widgets import TeachInApp
+
+    ours, before = TeachInApp(), TeachInApp()
+    # The baseline: the same app, each figure it redraws redrawn in full (as every click was).
+    before._paint = lambda fig: fig.canvas.draw()
+    clicks = [((-0.25, 0.35), "xy", 1), ((-0.25, 0.35), "xy", 3),
+              ((1.5, 0.06), "z", 1), ((1.5, 0.06), "z", 3)]
+
+    def clicker(app):
+        state = {"k": 0}
+
+        def click() -> None:
+            (x, y), panel, button = clicks[state["k"] % len(clicks)]
+            state["k"] += 1
+            app.click(x, y, panel=panel, button=button)
+        return click
+
+    n0 = ours.n_points
+    repeat = 9 if quick else 25
+    row = ratio_row("notebook 06 click, kernel side (model + readouts + both figures, Agg)",
+                    "the same clicks, each figure redrawn in full", clicker(ours),
+                    clicker(before), goal=1.0, repeat=repeat,
+                    detail="add, right-click delete, z-panel insert, delete in turn")
+    assert ours.n_points in (n0, n0 + 1), "a click did not add or delete its point"
+    assert ours._painters[ours.profiles_figure].counts["partial"] > 0
+    ours.close()
+    before.close()
+    return [row]
 
 
 def kernel_peak_rss_mb(notebook: Path = NOTEBOOK_06, timeout: int = 120) -> dict[str, float]:
@@ -114,7 +161,7 @@ def memory_rows(quick: bool = False) -> list[Row]:
 
 
 def run(quick: bool = False) -> list[Row]:
-    return slider_rows(quick) + memory_rows(quick)
+    return slider_rows(quick) + teach_click_rows(quick) + memory_rows(quick)
 
 
 if __name__ == "__main__":

@@ -579,3 +579,42 @@ def input_to_pixels(page: Any, canvas: Any, act: Any, since: str = "pointerdown"
         }""",
         arg=[handle, n_frames, checksum, n_inputs, since], timeout=timeout, polling="raf")
     return float(found.json_value())
+
+
+# ---------------------------------------------------------------------- the notebook's kernel
+def kernel_execute(server: LabServer, code: str, timeout: float = 60.0) -> str:
+    """Run ``code`` in the kernel the server started last (the open notebook's); its stdout.
+
+    For benchmarks that switch an app's mode between measurements; the
+    kernel's connection file is in the server's own runtime folder.
+    Raises RuntimeError with the traceback when the code raises.
+    """
+    from jupyter_client import BlockingKernelClient
+
+    files = sorted((server.workdir / "runtime").glob("kernel-*.json"),
+                   key=lambda p: p.stat().st_mtime)
+    if not files:
+        raise RuntimeError("no kernel is running on the server")
+    client = BlockingKernelClient(connection_file=str(files[-1]))
+    client.load_connection_file()
+    client.start_channels()
+    try:
+        msg_id = client.execute(code, store_history=False)
+        out, error = [], None
+        deadline = time.monotonic() + timeout
+        while True:
+            msg = client.get_iopub_msg(timeout=max(deadline - time.monotonic(), 0.1))
+            if msg["parent_header"].get("msg_id") != msg_id:
+                continue
+            kind = msg["msg_type"]
+            if kind == "stream":
+                out.append(msg["content"]["text"])
+            elif kind == "error":
+                error = "\n".join(msg["content"]["traceback"])
+            elif kind == "status" and msg["content"]["execution_state"] == "idle":
+                break
+        if error is not None:
+            raise RuntimeError(f"the kernel refused {code!r}:\n{error}")
+        return "".join(out)
+    finally:
+        client.stop_channels()
