@@ -47,11 +47,18 @@ def local_values(c: np.ndarray, tau: np.ndarray, nu: int = 0) -> np.ndarray:
 
 def join_problem(c: np.ndarray, durations: np.ndarray, span: float
                  ) -> tuple[str, str, int] | None:
-    """The first segment whose end does not meet the next segment's start.
+    """The first segment that does not join its neighbours, as the damaged one.
 
     Returns (what, reason, segment) or None.  The tolerance is the writer's own
     float64 error: relative to the terms summed, plus the rounding of the
     breakpoints (absolute times up to ``span``) that the durations carry.
+
+    A damaged start of segment ``k`` (its ``a0`` or ``a1``) breaks both joins of
+    ``k``; anything else damaged in ``k`` (a higher coefficient, its duration)
+    breaks only the join to ``k + 1``.  So where the joins before and after a
+    segment fail on the same joint, that segment is the damaged one; where only
+    the join of ``k`` to ``k + 1`` fails, it is ``k``; and when ``k + 1`` is the
+    last segment (no join after it to tell) the message names both.
     """
     if c.shape[1] < 2:
         return None
@@ -73,13 +80,23 @@ def join_problem(c: np.ndarray, durations: np.ndarray, span: float
         return None
     s, j = (int(v) for v in np.argwhere(bad)[0])
     name, unit = JOINT_NAMES[j], JOINT_UNITS[j]
-    if not gap_p[s, j] <= tol_p[s, j]:
-        what = (f"ends at {name} = {pos[s, j]:.17g} {unit} but segment {s + 2} starts at "
-                f"{nxt0[s, j]:.17g} {unit}: the segments do not join in position")
-    else:
-        what = (f"ends with {name} velocity {vel[s, j]:.17g} {unit}/s but segment {s + 2} "
-                f"starts with {nxt1[s, j]:.17g} {unit}/s: the segments do not join in velocity")
-    return f"segment {s + 1} {what}", "join", s
+
+    def join(k: int) -> str:
+        """How segment k + 1 (1-based) fails to meet segment k + 2."""
+        if not gap_p[k, j] <= tol_p[k, j]:
+            return (f"segment {k + 1} ends at {name} = {pos[k, j]:.17g} {unit} but segment "
+                    f"{k + 2} starts at {nxt0[k, j]:.17g} {unit}")
+        return (f"segment {k + 1} ends with {name} velocity {vel[k, j]:.17g} {unit}/s but "
+                f"segment {k + 2} starts with {nxt1[k, j]:.17g} {unit}/s")
+
+    if s + 1 < bad.shape[0] and bad[s + 1, j]:
+        return (f"segment {s + 2} joins neither neighbour: {join(s)}; {join(s + 1)}", "join",
+                s + 1)
+    what = "position" if not gap_p[s, j] <= tol_p[s, j] else "velocity"
+    last = s + 2 == c.shape[1]
+    return (f"{join(s)}: the segments do not join in {what}"
+            + (f"; segment {s + 1} or {s + 2} is damaged (the last segment has no join after "
+               f"it to tell which)" if last else ""), "join", s)
 
 
 def breakpoints(durations: np.ndarray, t0: float) -> np.ndarray:

@@ -81,7 +81,7 @@ def test_a_changed_coefficient_digit_is_caught_by_the_joins(tmp_path, args, pick
     with pytest.raises(ControllerFileError) as info:
         read_coefficient_file(path)
     assert info.value.reason in ("join", "duration")
-    assert info.value.line in (row, row + 1)      # the join before or after the line
+    assert info.value.line == row + 1             # the damaged line (1-based), not a neighbour
 
 
 # ---------------------------------------------------------------------------- any degree up to 5
@@ -150,11 +150,14 @@ def test_joins_of_any_degree_are_checked(tmp_path, degree):
     broken[degree, 2, 1] += 1e-6                         # segment 3 starts off by 1 µrad
     bad = Trajectory.from_coefficients(broken, traj.x, "broken")
     for writer in (write_coefficient_file, write_reference_file):
-        with pytest.raises(ValueError, match="segment 2 ends at theta2 .* do not join in position"):
+        # (segment 3's start is off, so both its joins break: segment 3 is named)
+        with pytest.raises(ValueError, match="segment 3 joins neither neighbour: segment 2 ends "
+                                             "at theta2"):
             writer(tmp_path / "f.txt", bad)
     broken = traj.c.copy()
     broken[degree - 1, 2, 3] += 1e-6                     # …or with another velocity
-    with pytest.raises(ValueError, match="do not join in velocity"):
+    with pytest.raises(ValueError, match="segment 3 joins neither neighbour: segment 2 ends "
+                                         "with theta4 velocity"):
         write_coefficient_file(tmp_path / "f.txt", Trajectory.from_coefficients(broken, traj.x,
                                                                                 "broken"))
     # A changed digit of a bare file: refused by the joins, naming the segment.
@@ -168,7 +171,7 @@ def test_joins_of_any_degree_are_checked(tmp_path, degree):
     path.write_text("".join(lines))
     with pytest.raises(ControllerFileError) as info:
         read_coefficient_file(path)
-    assert info.value.reason == "join" and info.value.line in (1, 2)
+    assert info.value.reason == "join" and info.value.line == 2
 
 
 def test_lower_degrees_are_written_as_cubics(tmp_path):
@@ -250,3 +253,31 @@ def test_limits_of_a_quintic_file(tmp_path):
             assert info.value.reason == "limits"
         else:
             read_coefficient_file(path, robot=ROBOT)
+
+
+@pytest.mark.parametrize("line, field, named", [
+    (4, 3, 4), (4, 2, 4),          # a0, a1 of θ1: both joins of segment 4 break
+    (4, 0, 4), (3, 1, 3),          # a3, a2: only the join to the next segment breaks
+    (1, 3, 1),                     # the first segment: no join before it
+    (7, 3, 6), (6, 0, 6),          # into the last segment: ambiguous, both named
+])
+def test_a_damaged_coefficient_names_its_line(tmp_path, line, field, named):
+    # Regression (issue 16): notebook 07 damaged a0 of θ1 on line 4 and the refusal named
+    # line 3, the segment before the first join that failed.
+    from scara_lab.course.helpers import change_digit
+    from scara_lab import example_path, joint_path, scale_to_limits, virtual_point_spline
+
+    robot = Scara()
+    path = example_path()
+    traj = scale_to_limits(virtual_point_spline(path.t, joint_path(path.t, path.poses, robot)),
+                           robot)
+    good = write_coefficient_file(tmp_path / "bare.coef", traj, bare=True)
+    damage = change_digit(good, tmp_path / "damaged.coef", line, field=field, digit=4)
+    assert damage.line == line and damage.before != damage.after
+    with pytest.raises(ControllerFileError) as info:
+        read_coefficient_file(tmp_path / "damaged.coef")
+    assert info.value.reason == "join" and info.value.line == named
+    if line == 7:
+        assert "segment 6 or 7 is damaged" in info.value.detail
+    elif field in (2, 3) and line > 1:
+        assert f"segment {line} joins neither neighbour" in info.value.detail
