@@ -119,3 +119,28 @@ def test_layout_sizes_names_bad_arguments(tmp_path, args, match):
     with pytest.raises(ValueError, match=match):
         layout_sizes(*args, tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------- scratch folders (issue 16)
+def test_scratch_folder_stays_while_the_kernel_runs_and_goes_when_it_stops(tmp_path):
+    import subprocess
+    import sys
+
+    from scara_lab.course.helpers import scratch_folder
+
+    folder = scratch_folder("scara_lab_test_")
+    assert folder.is_dir() and not any(folder.iterdir()) and folder.name.startswith("scara_lab_test_")
+    (folder / "file.txt").write_text("kept until the process exits")
+    assert (folder / "file.txt").exists()                  # no cell can take it away early
+    # A process (a kernel) that made one and exits leaves nothing behind.
+    code = ("from scara_lab.course.helpers import scratch_folder\n"
+            "f = scratch_folder('scara_lab_exit_'); (f / 'sub').mkdir(); (f / 'sub' / 'x').write_text('x')\n"
+            "print(f)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    gone = done.stdout.strip()
+    assert gone and not __import__("pathlib").Path(gone).exists()
+    with pytest.raises(ValueError, match="`prefix` is the start of a folder's name"):
+        scratch_folder("a/b")
+    with pytest.raises(ValueError, match="`prefix`"):
+        scratch_folder(7)

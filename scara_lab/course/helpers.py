@@ -2,28 +2,58 @@
 
 Notebook 07 damages controller files on purpose and compares the sizes of
 the paper's two layouts (section 4); the few lines that do so live here, so
-that a test reaches them.  No matplotlib here: the core never imports it.
+that a test reaches them.  Both notebooks keep their files in a
+:func:`scratch_folder`.  No matplotlib here: the core never imports it.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 import re
 import secrets
+import shutil
+import tempfile
 from pathlib import Path
 from typing import NamedTuple, Sequence
 
 from scipy.interpolate import PPoly
 
-from .._validate import as_int, as_scalar
+from .._validate import as_int, as_scalar, as_text
 from ..controller_files import write_coefficient_file, write_reference_file
 from ..trajectories.timing import time_scaled
 from ..trajectories.trajectory import check_trajectory
 
-__all__ = ["Damage", "change_digit", "LayoutSize", "layout_sizes"]
+__all__ = ["Damage", "change_digit", "LayoutSize", "layout_sizes", "scratch_folder"]
 
 # A number as both layouts write it: sign or space, d.ddd…, e, sign, two digits.
 _NUMBER = re.compile(rb"[ -]([0-9])\.([0-9]+)e[+-][0-9]{2}")
+
+
+def scratch_folder(prefix: str = "scara_lab_") -> Path:
+    """A new temporary folder for a notebook's files, removed when the kernel stops.
+
+    Not at the notebook's end: a student runs cells again in any order, and
+    a folder removed by a last cell made every cell above it fail when run
+    again.  The folder (and everything in it) goes when the Python process
+    exits, as a kernel does when it is shut down or restarted.
+
+    Parameters
+    ----------
+    prefix : str
+        The start of the folder's name, e.g. ``"scara_lab_07_"``.
+
+    Returns
+    -------
+    Path
+        The folder, empty.
+    """
+    prefix = as_text("prefix", prefix)
+    if os.sep in prefix or (os.altsep and os.altsep in prefix):
+        raise ValueError(f"`prefix` is the start of a folder's name, not a path: got {prefix!r}")
+    path = Path(tempfile.mkdtemp(prefix=prefix))
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
+    return path
 
 
 class Damage(NamedTuple):
