@@ -11,6 +11,18 @@ an :class:`ipywidgets.Output` in place of the canvas.
 
 Display an app with ``display(app)`` or by ending a cell with it (``app.widget``
 is the root box).  Indices of points are 0-based, as in the error messages.
+``app.text(name)`` gives a readout as the student reads it, without HTML
+(e.g. ``app.text("violations")``).
+
+Layout and speed (issue 16): each app fits JupyterLab's notebook on a
+1366x768 screen with the file browser open (an output area of about 930
+px, some 650 px of notebook in view): the comparison's figure, readouts,
+status line and sliders together; the teach-in's Figures 2 and 3 together.
+Each update renders its figures at once with
+:class:`~scara_lab.course.plots.FramePainter` (the moving artists blitted
+over a cached picture, only the axes whose limits changed redrawn) and
+sends the frame; pyplot's automatic redraws are switched off for the apps'
+figures.
 
 In the course's website (``make book``) a notebook runs without a widget
 frontend, so an app displayed there shows a static picture instead: a line
@@ -44,25 +56,31 @@ Every widget carries a class that starts with ``scara-``.
                                     takes them: the virtual-point spline, the
                                     Hermite cubics, the quintics…)
 ``scara-compare-slider``            on every slider above
-``scara-readout-{m}-{key}``         HTML readouts, ``m`` a compared method (natural, virtual, …);
+``scara-compare-readouts``          HTML: the readout table (beside the figure)
+``scara-readout-{m}-{key}``         its cells, ``m`` a compared method (natural, virtual, …);
                                     ``key`` in v0, vf, a0, af (the joint's end
                                     velocities / accelerations), peak-v, peak-a
                                     (this joint's peak |q̇|, |q̈|), violations
-                                    (all joints; starts with the count), duration
-``scara-readout``                   on every readout above
+                                    (all joints: the count), duration
+``scara-readout``                   on every cell above
+``scara-compare-violations``        HTML: the violated limits, per method, in a
+                                    box of fixed height that scrolls
 ``scara-compare-fastest``           ToggleButton "minimum-time version": each
                                     method that can be retimed is shown with
                                     the times :func:`~scara_lab.fastest_timing`
                                     chooses
 ``scara-compare-revision``          HTML "update #N": N grows on each recompute
-``scara-compare-status``            HTML: why an edit was refused (else empty);
-                                    also has ``scara-status-error`` while an
-                                    error is shown
+``scara-compare-status``            HTML, right above the sliders: why an edit
+                                    was refused (else empty); also has
+                                    ``scara-status-error`` while an error is
+                                    shown
 ==================================  ==========================================
 
-Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``,
-``scara-compare-readouts`` (the readout grid), ``scara-compare-readout-box``,
-``scara-compare-summary``, ``scara-readout-label``, ``scara-compare-heading``.
+Other boxes and labels carry ``scara-compare-top`` (figure and readout box),
+``scara-compare-readout-box``, ``scara-compare-summary`` (joint, toggle),
+``scara-compare-methods``, ``scara-compare-line`` (status, revision),
+``scara-compare-controls`` (the slider columns), ``scara-compare-group``,
+``scara-compare-heading``; the table's label cells ``scara-readout-label``.
 
 :class:`TeachInApp` (notebook 06):
 
@@ -72,9 +90,9 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
                                     z panel right); ipympl's top <canvas>
                                     takes the clicks
 ``scara-teach-profiles``            Figure 3 canvas (joint profiles)
-``scara-teach-mode``                ToggleButtons "add / move", "delete"
+``scara-teach-mode``                ToggleButtons "click: add / move", "delete"
 ``scara-teach-method``              Dropdown: the registered methods
-``scara-teach-elbow``               ToggleButtons "right", "left"
+``scara-teach-elbow``               ToggleButtons "elbow right", "left"
 ``scara-teach-selected``            Dropdown: the selected point
 ``scara-teach-x``, ``-y``, ``-time``  FloatText of the selected point
 ``scara-teach-z``, ``-phi``         FloatSlider of the selected point
@@ -90,7 +108,7 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
                                     (quintic; the end points for virtual)
 ``scara-teach-ax``, ``-ay``, ``-az``, ``-aphi``
                                     FloatText: that acceleration (m/s², rad/s²)
-``scara-teach-delete``              Button "delete selected"
+``scara-teach-delete``              Button "delete point" (the selected one)
 ``scara-teach-fit``                 Button "fit times to limits"
 ``scara-teach-fastest``             Button "fastest timing" (the minimum-time times,
                                     :func:`~scara_lab.fastest_timing`)
@@ -105,10 +123,12 @@ Other boxes and labels carry ``scara-compare-controls``, ``scara-compare-group``
                                     (plus ``scara-status-error`` on refusal)
 ==================================  ==========================================
 
-Boxes: ``scara-teach-top``, ``scara-teach-main`` (figure, summary and status),
-``scara-teach-summary``, ``scara-teach-controls``, ``scara-teach-buttons``,
-``scara-teach-point``, ``scara-teach-rates`` (a tick box and its fields),
-``scara-teach-rate-fields``, ``scara-teach-readouts``; ipympl's toolbars (hidden) carry
+Boxes: ``scara-teach-top`` (Figure 2 and the controls), ``scara-teach-main`` (Figure 2),
+``scara-teach-line`` (summary and status, between the figures), ``scara-teach-summary``,
+``scara-teach-controls``, ``scara-teach-row``, ``scara-teach-buttons``,
+``scara-teach-point`` (its fields hidden while no point is selected), ``scara-teach-rates``
+(a tick box and its fields), ``scara-teach-rate-fields``, ``scara-teach-readouts`` (under
+Figure 3); ipympl's toolbars (hidden) carry
 ``scara-compare-figure-toolbar`` / ``scara-teach-figure-toolbar`` /
 ``scara-teach-profiles-toolbar``.
 
