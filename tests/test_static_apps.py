@@ -64,14 +64,15 @@ def test_comparison_picture_is_the_models_state(comparison):
     # The readouts are the model's numbers, as the app formats them.
     r = comparison.result.readouts
     assert isinstance(summary, HTML)
-    assert f"{r['natural'].v_end:+.4f} rad/s" in summary.data
-    assert "+0.0000 rad/s" in summary.data                     # the virtual spline ends at rest
+    text = widgets.plain_text(summary.data)                    # (number and unit: no-break space)
+    assert f"{r['natural'].v_end:+.4f} rad/s" in text
+    assert "+0.0000 rad/s" in text                             # the virtual spline ends at rest
     # An edit changes the picture and the readouts: the picture follows the model.
     comparison.set_end_conditions(vf=0.5)
     after_outputs = comparison.static_outputs(dpi=50)
     (after,) = _pictures(after_outputs)
     assert np.abs(after.astype(int) - before.astype(int)).sum() > 0
-    assert "+0.5000 rad/s" in after_outputs[-1].data
+    assert "+0.5000 rad/s" in widgets.plain_text(after_outputs[-1].data)
 
 
 def test_teach_in_picture_has_figures_2_and_3(teach):
