@@ -834,7 +834,7 @@ _PROFILES_SIZE = (9.2, 3.0)
 
 def _comparison_size(columns: int) -> tuple[float, float]:
     """The comparison's canvas (inches at 100 dpi: px / 100): two columns beside the readouts."""
-    return (5.3 if columns <= 2 else 2.65 * columns, 3.35)
+    return (5.3 if columns <= 2 else 2.65 * columns, 3.36)
 
 
 def _time_ranges(t: np.ndarray) -> list[tuple[float, float]]:
