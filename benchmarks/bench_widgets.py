@@ -126,10 +126,17 @@ def kernel_peak_rss_mb(notebook: Path = NOTEBOOK_06, timeout: int = 120) -> dict
     import nbformat
 
     nb = nbformat.read(notebook, as_version=4)
+    # The kernel's own high-water mark: VmHWM of /proc/self/status belongs to the process's
+    # memory since its exec. (getrusage's ru_maxrss does not: Linux keeps in it the size of
+    # the process before exec, here this benchmark's own process, forked to start the kernel.)
     nb.cells.append(nbformat.v4.new_code_cell(
         "import resource, psutil, os\n"
-        "print('SCARA_RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "
-        "psutil.Process(os.getpid()).memory_info().rss)"))
+        "try:\n"
+        "    peak = next(int(line.split()[1]) * 1024 for line in open('/proc/self/status')\n"
+        "                if line.startswith('VmHWM:'))\n"
+        "except (OSError, StopIteration):\n"
+        "    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
+        "print('SCARA_RSS', peak, psutil.Process(os.getpid()).memory_info().rss)"))
     env_before = os.environ.get("SCARA_LAB_TEST")
     os.environ["SCARA_LAB_TEST"] = "1"          # as under `make test`
     try:
