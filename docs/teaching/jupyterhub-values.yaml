@@ -1,5 +1,5 @@
 # Zero to JupyterHub (the JupyterHub Helm chart) values for a class using the scara_lab course.
-# Sizes from docs/teaching/jupyterhub.md: a kernel of notebook 06 peaks at 176 MB (make bench),
+# Sizes from docs/teaching/jupyterhub.md: a kernel of notebook 06 peaks at 145 MB (make bench),
 # a user's Jupyter server uses about 90 MB, a student keeps about two notebooks open.
 singleuser:
   image:
@@ -16,7 +16,7 @@ singleuser:
   storage:
     capacity: 1Gi
   extraFiles:
-    # Idle kernels are shut down after 20 minutes (each holds up to about 176 MB).
+    # Idle kernels are shut down after 20 minutes (each holds up to about 145 MB).
     kernel-culling:
       mountPath: /etc/jupyter/jupyter_server_config.json
       data:
