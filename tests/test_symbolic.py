@@ -325,6 +325,17 @@ def test_markdown_table():
     assert latex(dt(3)) == r"\Delta t_{3}" and latex(None) == r"\text{—}"
 
 
+@pytest.mark.parametrize("n", [2, 3, 5])
+def test_markdown_table_notes_show_their_symbols_as_math(n):
+    # A note such as "printed as a_{k-1,k} = Δt_{k+1}" showed its underscores and braces.
+    text = markdown_table(compare_with_paper(n))
+    assert any(r.note for r in compare_with_paper(n))
+    outside_math = re.sub(r"\$[^$]*\$", "", text)
+    assert "_{" not in outside_math and "Δt_" not in outside_math and not re.search(
+        r"\b[aqb]_\d", outside_math), outside_math
+    assert ("$q_2$" if n == 2 else "$a_{k-1,k}$") in text
+
+
 @pytest.mark.parametrize("n, rest", [(2, False), (3, False), (5, False), (5, True)])
 def test_table_formulas_are_broken_into_lines_that_fit(n, rest):
     # Issue 16: the tables were 1300-1465 px wide in a 968 px output area.

@@ -1181,6 +1181,17 @@ def _wide_term(term: sp.Expr, width: float) -> str:
     return rf"{head}\left({inner}\right)"
 
 
+_NOTE_SYMBOL = re.compile(r"(Δt|[aqb])_(\{[^{}]*\}|\d+)")
+
+
+def _note_markdown(note: str) -> str:
+    """A row's note for the Markdown table: its symbols (``a_{k-1,k}``, ``Δt_{k+1}``, ``q_2``) as math."""
+    def math(m: re.Match) -> str:
+        name = r"\Delta t" if m.group(1) == "Δt" else m.group(1)
+        return f"${name}_{m.group(2)}$"
+    return _NOTE_SYMBOL.sub(math, note)
+
+
 def markdown_table(rows: list[ComparisonRow], show_difference: bool = True) -> str:
     r"""The errata table as Markdown with inline LaTeX (for ``IPython.display.Markdown``).
 
@@ -1201,6 +1212,6 @@ def markdown_table(rows: list[ComparisonRow], show_difference: bool = True) -> s
         if show_difference:
             cells.append("" if r.agrees else
                          (f"${latex_lines(r.difference)}$" if r.difference is not None else "")
-                         + (f" ({r.note})" if r.note else ""))
+                         + (f" ({_note_markdown(r.note)})" if r.note else ""))
         lines.append("| " + " | ".join(c.replace("|", r"\|") for c in cells) + " |")
     return "\n".join(lines)
