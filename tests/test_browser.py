@@ -194,6 +194,14 @@ def test_comparison_fits_the_screen_and_updates_while_dragged(page, lab_server):
         together |= {f"slider {k}": sliders.nth(k) for k in range(sliders.count())}
         assert sliders.count() == 18
         bs.assert_inside(page, together, view, "the notebook's visible area")
+        # ... and nothing of the side column past the output area's right edge (a method's
+        # dropdown ran a few pixels beyond it, cutting its arrow off).
+        output = app.locator("xpath=ancestor::div[contains(@class, 'jp-OutputArea-output')]")
+        side = {f"method {k}": page.locator(".scara-compare-method").nth(k) for k in range(2)}
+        side |= {"joint": page.locator(".scara-compare-joint"),
+                 "minimum-time": page.locator(".scara-compare-fastest"),
+                 "readouts": page.locator(".scara-compare-readouts")}
+        bs.assert_inside(page, side, output.bounding_box(), "the output area")
         # Long enough tracks: a 35 px drag on t[4] is a fraction of its interval.
         t4, t5 = page.locator(".scara-compare-slider-t4"), page.locator(".scara-compare-slider-t5")
         assert bs.slider_track(t4)["width"] >= 150

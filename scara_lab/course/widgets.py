@@ -509,7 +509,9 @@ class ComparisonApp(_App):
         self.method_dropdowns = [
             _css(w.Dropdown(options=[(m.label, m.name) for m in registry.all_methods()],
                             value=name, tooltip=f"the method of column {k + 1}",
-                            layout=w.Layout(width=f"{100 / len(names):.0f}%")),
+                            # (equal shares of the row, margins included: a width of
+                            # 100/k % each plus the widgets' margins ran past the output area)
+                            layout=w.Layout(width="auto", flex="1 1 0%", min_width="0")),
                  "scara-compare-method", f"scara-compare-method-{k}")
             for k, name in enumerate(names)
         ]
