@@ -308,14 +308,7 @@ class ComparisonModel:
     # ------------------------------------------------------------------ edits
     def set_methods(self, names: Any) -> ComparisonResult:
         """Compare other methods (two or more registered names, in display order)."""
-        new = _check_methods(names)
-        old = self._methods
-        self._methods = new
-        try:
-            return self._recompute()
-        except Exception:
-            self._methods = old
-            raise
+        return self._recompute(methods=_check_methods(names))
 
     def set_fastest(self, on: bool = True) -> ComparisonResult:
         """Show (or stop showing) the minimum-time version of every method that can be retimed.
@@ -331,14 +324,7 @@ class ComparisonModel:
             No timing meets the limits (e.g. an imposed end velocity beyond
             its limit); the model stays as it was.
         """
-        new = as_bool("on", on)
-        old = self._fastest
-        self._fastest = new
-        try:
-            return self._recompute()
-        except Exception:
-            self._fastest = old
-            raise
+        return self._recompute(fastest=as_bool("on", on))
 
     def set_joint(self, joint: int) -> ComparisonResult:
         """Choose the joint the sliders and plots refer to."""
@@ -402,24 +388,20 @@ class ComparisonModel:
     def _check_index(self, i: int) -> int:
         return as_index("point index", i, self.n_points)
 
-    def _recompute(self, t: np.ndarray | None = None, q: np.ndarray | None = None,
-                   ends: dict[str, np.ndarray] | None = None,
-                   fractions: tuple[float, float] | None = None) -> ComparisonResult:
-        # Compute first, commit after: a refused edit leaves the state as it was.
-        t = self._t if t is None else t
-        q = self._q if q is None else q
-        fractions = self._fractions if fractions is None else fractions
-        old_ends = self._ends
-        if ends is not None:
-            self._ends = ends
+    def _recompute(self, **changes: Any) -> ComparisonResult:
+        """Recompute with some of the state changed (``t``, ``q``, ``ends``, ``fractions``,
+        ``methods``, ``fastest``): committed when the computation succeeds, else undone, so
+        that a refused edit leaves the state as it was."""
+        old = {name: getattr(self, f"_{name}") for name in changes}
+        for name, value in changes.items():
+            setattr(self, f"_{name}", value)
         try:
-            result = self._compute(t, q, fractions)
+            self._result = self._compute(self._t, self._q, self._fractions)
         except Exception:
-            self._ends = old_ends
+            for name, value in old.items():
+                setattr(self, f"_{name}", value)
             raise
-        self._t, self._q, self._fractions = t, q, fractions
-        self._result = result
-        return result
+        return self._result
 
     def _compute(self, t: np.ndarray, q: np.ndarray,
                  fractions: tuple[float, float]) -> ComparisonResult:
